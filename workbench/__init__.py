@@ -1,0 +1,1 @@
+"""tactile workbench: simulated iCub in-hand haptic object recognition."""

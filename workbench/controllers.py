@@ -1,0 +1,199 @@
+"""The grasp stabilizer's low and high-level controllers (paper, Section II-A; Regoli et al. 2016).
+
+- `PID`: a discrete PID with output saturation and anti-windup (the integrator freezes while the output is
+  saturated in the direction of the error), derivative on the measurement (no kick on set-point steps).
+- `ForceController`: low level, one per finger (thumb, middle): fingertip force estimate (N) -> the proximal
+  motor's voltage-like command (PWM duty, -1..1).
+- `GripController`: high level: a PID on the object position alpha_o whose output u (N) splits the force
+  set-points so that the grip strength g = (f_th + f_mid)/2 is kept: f_th* = g - u/2, f_mid* = g + u/2
+  (METHOD.md, from the iCub controller code). Set-points are kept above `min_force_n` so neither finger lets go;
+  when that clamp bites, the other set-point moves by the same amount so that their mean stays g.
+
+Both run at the control period (20 ms on the real robot) while the physics steps at 1 ms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workbench.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PIDConfig:
+    """Gains and limits of a PID controller; units depend on the loop (see the users of this class).
+
+    Attributes:
+        kp: proportional gain (output per unit error).
+        ki: integral gain (output per unit error per second).
+        kd: derivative gain (output per unit error rate, seconds).
+        output_min: lower output saturation.
+        output_max: upper output saturation.
+    """
+
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+    output_min: float = -math.inf
+    output_max: float = math.inf
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "ki", "kd"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError.out_of_range(name, v, "a finite gain >= 0")
+        if not self.output_min < self.output_max:
+            raise ConfigError(f"invalid PID limits: output_min={self.output_min} must be < "
+                              f"output_max={self.output_max}")
+
+
+class PID:
+    """Discrete PID: u = kp e + ki integral(e) - kd d(measurement)/dt, saturated, with anti-windup."""
+
+    def __init__(self, config: PIDConfig):
+        self.config = config
+        self.reset()
+
+    def reset(self, integral: float = 0.0) -> None:
+        self.integral = float(integral)
+        self._last_measurement: float | None = None
+        self.output = 0.0
+
+    def step(self, reference: float, measurement: float, dt: float) -> float:
+        """One control update; returns the saturated output."""
+        if not dt > 0:
+            raise ConfigError.out_of_range("dt", dt, "> 0 s")
+        c = self.config
+        error = reference - measurement
+        deriv = 0.0 if self._last_measurement is None else (measurement - self._last_measurement) / dt
+        self._last_measurement = measurement
+        candidate = self.integral + error * dt
+        unsat = c.kp * error + c.ki * candidate - c.kd * deriv
+        out = min(max(unsat, c.output_min), c.output_max)
+        # Anti-windup: integrate only when not pushing further into saturation.
+        if out == unsat or (unsat > c.output_max and error < 0) or (unsat < c.output_min and error > 0):
+            self.integral = candidate
+        self.output = out
+        return out
+
+
+@dataclass(frozen=True)
+class ForceControllerConfig:
+    """Low-level fingertip force loop (per finger).
+
+    The iCub code's gains (Kp 4.8, Ki 10.6, Kd 0) are in PWM units per compensated taxel count; here the error
+    is in newtons and the output a duty cycle, so the gains are re-tuned for this hand's motor model:
+    a 1 N step settles in about 0.2 s without overshoot above 15 % (tests/test_controllers.py).
+
+    Attributes:
+        kp_per_n: duty cycle per newton of force error.
+        ki_per_n_s: duty cycle per newton-second of integrated error.
+        kd_s_per_n: duty cycle per newton/second of force rate.
+        max_duty: output saturation (|u| <= max_duty, fraction of the full PWM range).
+    """
+
+    kp_per_n: float = 0.04
+    ki_per_n_s: float = 0.8
+    kd_s_per_n: float = 0.0
+    max_duty: float = 0.8
+
+    def pid(self) -> PIDConfig:
+        return PIDConfig(kp=self.kp_per_n, ki=self.ki_per_n_s, kd=self.kd_s_per_n,
+                         output_min=-self.max_duty, output_max=self.max_duty)
+
+
+class ForceController:
+    """One finger's force loop: force set-point and estimate (N) -> proximal motor duty cycle."""
+
+    def __init__(self, config: ForceControllerConfig = ForceControllerConfig()):
+        if not 0 < config.max_duty <= 1:
+            raise ConfigError.out_of_range("max_duty", config.max_duty, "in (0, 1]")
+        self.config = config
+        self.pid = PID(config.pid())
+
+    def reset(self, duty: float = 0.0) -> None:
+        """Start from a given duty cycle (bumpless transfer from an open-loop command)."""
+        ki = self.config.ki_per_n_s
+        self.pid.reset(integral=duty / ki if ki > 0 else 0.0)
+
+    def step(self, force_ref_n: float, force_n: float, dt_s: float) -> float:
+        return self.pid.step(force_ref_n, force_n, dt_s)
+
+
+@dataclass(frozen=True)
+class GripControllerConfig:
+    """High-level loop on the object position alpha_o (rad) -> force split u (N).
+
+    The iCub code's gains (Kp 30, Ki 0.5, Kd 0.8) act on its own units; re-tuned here for radians and newtons.
+
+    Attributes:
+        kp_n_per_rad: force split per radian of position error.
+        ki_n_per_rad_s: force split per radian-second.
+        kd_n_s_per_rad: force split per radian/second.
+        max_split_n: |u| limit (N).
+        min_force_n: lowest fingertip force set-point (N), so that neither finger loses the object.
+    """
+
+    kp_n_per_rad: float = 6.0
+    ki_n_per_rad_s: float = 6.0
+    kd_n_s_per_rad: float = 0.2
+    max_split_n: float = 3.0
+    min_force_n: float = 0.3
+
+    def pid(self) -> PIDConfig:
+        return PIDConfig(kp=self.kp_n_per_rad, ki=self.ki_n_per_rad_s, kd=self.kd_n_s_per_rad,
+                         output_min=-self.max_split_n, output_max=self.max_split_n)
+
+
+def split_setpoints(grip_n: float, u_n: float, min_force_n: float = 0.0) -> tuple[float, float]:
+    """Force set-points (thumb, middle) in N with mean `grip_n` and difference `u_n` (middle - thumb).
+
+    When a set-point would drop below `min_force_n`, u is reduced so that both stay above it; the mean stays g.
+    """
+    if grip_n < min_force_n:
+        raise ConfigError.out_of_range("grip_n", grip_n, f">= min_force_n = {min_force_n} N")
+    half = min(abs(u_n) / 2.0, grip_n - min_force_n)
+    half = math.copysign(half, u_n)
+    return grip_n - half, grip_n + half
+
+
+class GripController:
+    """alpha_o feedback -> thumb and middle force set-points that keep the grip strength."""
+
+    def __init__(self, config: GripControllerConfig = GripControllerConfig()):
+        self.config = config
+        self.pid = PID(config.pid())
+
+    def reset(self) -> None:
+        self.pid.reset()
+
+    def step(self, alpha_ref_rad: float, alpha_rad: float, grip_n: float, dt_s: float) -> tuple[float, float]:
+        u = self.pid.step(alpha_ref_rad, alpha_rad, dt_s)
+        return split_setpoints(grip_n, u, self.config.min_force_n)
+
+
+def min_jerk(t: float, duration: float) -> float:
+    """Minimum-jerk interpolation factor in [0, 1] at time t of a move of the given duration."""
+    if duration <= 0 or t >= duration:
+        return 1.0
+    if t <= 0:
+        return 0.0
+    s = t / duration
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+
+
+def object_position_rad(a_m: np.ndarray, b_m: np.ndarray, contact_thumb_m: np.ndarray,
+                        contact_middle_m: np.ndarray) -> float:
+    """The object position alpha_o (paper, Fig. 2), radians in [0, pi].
+
+    C_o is the midpoint of the two contact points, A and B the bases of thumb and middle finger (their proximal
+    joint axes), O the midpoint of A and B; alpha_o is the angle between OC_o and OB. It grows as the object moves
+    from the middle finger's side towards the thumb's. All points in one frame (world), metres.
+    """
+    o = (np.asarray(a_m) + np.asarray(b_m)) / 2.0
+    c = (np.asarray(contact_thumb_m) + np.asarray(contact_middle_m)) / 2.0
+    ob, oc = np.asarray(b_m) - o, c - o
+    return float(np.arctan2(np.linalg.norm(np.cross(ob, oc)), float(ob @ oc)))

@@ -1,0 +1,175 @@
+"""The simulated world: one PyBullet client holding the hand (fixed base) and at most one object.
+
+The hand is mounted palm-down, tilted so that gravity is perpendicular to the thumb-middle pinch line: in the
+palm frame the thumb->middle pad direction of a pinch is about (-0.82, 0.56, 0) (scan of the reference
+kinematics, urdf/README.md), so world up is the palm-frame direction (sin 35deg, cos 35deg, 0) and world x is the
+palm frame's z. A pinched object then hangs below the palm and only the grip's friction holds it; one that slips
+falls away from the hand.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as p
+from scipy.spatial.transform import Rotation
+
+from workbench.errors import ConfigError, SimulationError
+from workbench.hand import Hand, HandConfig
+from workbench.objects import ObjectSpec, load_object
+from workbench.tactile import Fingertip, TactileConfig
+
+#: World up in the palm frame, and the hand's base orientation (palm frame -> world), see the module docstring.
+HAND_TILT_RAD = float(np.radians(35.0))
+_UP_IN_HAND = np.array([np.sin(HAND_TILT_RAD), np.cos(HAND_TILT_RAD), 0.0])
+_X_IN_HAND = np.array([0.0, 0.0, 1.0])
+HAND_BASE_ROTATION = np.vstack([_X_IN_HAND, np.cross(_UP_IN_HAND, _X_IN_HAND), _UP_IN_HAND])  # v_w = R v_hand
+HAND_BASE_ORIENTATION_XYZW = tuple(float(x) for x in Rotation.from_matrix(HAND_BASE_ROTATION).as_quat())
+HAND_BASE_POSITION_M = (0.0, 0.0, 0.30)
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Physics settings of the world.
+
+    Attributes:
+        time_step_s: physics step (s). 2 ms: with the motors' reflected inertia the proximal joints are stable at
+            k*dt/J = 0.22, and Bullet's soft contacts (the 8 kN/m fingertip cover) are implicit; a 50 g sphere held
+            at 1.5 N drifts as little at 2 ms as at 1 ms, at twice the speed (measured, urdf/README.md).
+        solver_iterations: constraint solver iterations per step; 20 holds the pinch as well as 50 did
+            (object drift within 2 mm over 6 s) at 1.6 times the speed; 10 lets it creep (10 mm).
+        gravity_m_s2: gravitational acceleration (m/s^2), along world -z.
+        contact_erp: error reduction of contacts without their own stiffness (0..1).
+        friction_anchor: keep lateral friction anchors between steps, which stops slow slip of a held object.
+    """
+
+    time_step_s: float = 0.002
+    solver_iterations: int = 20
+    gravity_m_s2: float = 9.81
+    contact_erp: float = 0.2
+    friction_anchor: bool = True
+
+    def __post_init__(self) -> None:
+        if not 1e-4 <= self.time_step_s <= 0.005:
+            raise ConfigError.out_of_range("time_step_s", self.time_step_s, "in [0.0001, 0.005] s")
+        if not 1 <= int(self.solver_iterations) <= 1000:
+            raise ConfigError.out_of_range("solver_iterations", self.solver_iterations, "in [1, 1000]")
+        if not 0 <= self.gravity_m_s2 <= 30:
+            raise ConfigError.out_of_range("gravity_m_s2", self.gravity_m_s2, "in [0, 30] m/s^2")
+        if not 0 < self.contact_erp <= 1:
+            raise ConfigError.out_of_range("contact_erp", self.contact_erp, "in (0, 1]")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything that defines the simulated scene."""
+
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    hand: HandConfig = field(default_factory=HandConfig)
+    tactile: TactileConfig = field(default_factory=TactileConfig)
+
+
+class World:
+    """One PyBullet client with the hand; DIRECT (headless) by default, GUI on request.
+
+    Deterministic: the same sequence of calls gives a bit-identical state.
+    Use as a context manager, or call `close()`.
+    """
+
+    def __init__(self, config: WorldConfig | None = None, *, gui: bool = False):
+        self.config = config or WorldConfig()
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        if self.client < 0:
+            raise SimulationError("could not start a PyBullet client")
+        c, ph = self.client, self.config.physics
+        p.resetSimulation(physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=ph.time_step_s, numSolverIterations=int(ph.solver_iterations),
+                                    numSubSteps=0, deterministicOverlappingPairs=1, contactERP=ph.contact_erp,
+                                    enableConeFriction=1, physicsClientId=c)
+        p.setGravity(0.0, 0.0, -ph.gravity_m_s2, physicsClientId=c)
+        self.hand = Hand(c, config=self.config.hand, base_position_m=HAND_BASE_POSITION_M,
+                         base_orientation_xyzw=HAND_BASE_ORIENTATION_XYZW)
+        self.fingertips = {f: Fingertip(c, self.hand.body, link, config=self.config.tactile)
+                           for f, link in self.hand.fingertip_links.items()}
+        self.object_body: int | None = None
+        self.object_spec: ObjectSpec | None = None
+        self.time_s = 0.0
+        self.steps = 0
+        self.step_wall_s = 0.0  # wall time spent inside stepSimulation
+
+    # -- objects ---------------------------------------------------------------------------------------------
+    def add_object(self, spec: ObjectSpec, *, position_m, orientation_xyzw) -> int:
+        """Load an object (replacing any previous one) at a world pose."""
+        self.remove_object()
+        self.object_body = load_object(self.client, spec, position_m=position_m, orientation_xyzw=orientation_xyzw)
+        if self.config.physics.friction_anchor:
+            p.changeDynamics(self.object_body, -1, frictionAnchor=1, physicsClientId=self.client)
+        self.object_spec = spec
+        return self.object_body
+
+    def remove_object(self) -> None:
+        if self.object_body is not None:
+            p.removeBody(self.object_body, physicsClientId=self.client)
+        self.object_body, self.object_spec = None, None
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object position (m) and orientation (xyzw) in the world."""
+        pos, orn = p.getBasePositionAndOrientation(self.object_body, physicsClientId=self.client)
+        return np.array(pos), np.array(orn)
+
+    def object_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object linear (m/s) and angular (rad/s) velocity in the world."""
+        lin, ang = p.getBaseVelocity(self.object_body, physicsClientId=self.client)
+        return np.array(lin), np.array(ang)
+
+    def set_object_kinematic(self, pose_m, orientation_xyzw) -> None:
+        """Hold the object at a pose with zero velocity (the operator's hand)."""
+        p.resetBasePositionAndOrientation(self.object_body, pose_m, orientation_xyzw, physicsClientId=self.client)
+        p.resetBaseVelocity(self.object_body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+
+    # -- stepping --------------------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by n steps, applying the hand's motor commands before each."""
+        c = self.client
+        for _ in range(n):
+            self.hand.apply()
+            t0 = time.perf_counter()
+            p.stepSimulation(physicsClientId=c)
+            self.step_wall_s += time.perf_counter() - t0
+        self.steps += n
+        self.time_s = self.steps * self.config.physics.time_step_s
+
+    def contact_force_n(self, links: tuple[int, ...]) -> float:
+        """Total normal force (N) between these hand links and the object (0 when apart).
+
+        PyBullet also reports manifold points that are still within the contact margin (positive distance, no
+        force); only points carrying force count.
+        """
+        if self.object_body is None:
+            return 0.0
+        total = 0.0
+        for link in links:
+            for cp in p.getContactPoints(bodyA=self.hand.body, bodyB=self.object_body, linkIndexA=link,
+                                         physicsClientId=self.client):
+                total += cp[9]
+        return total
+
+    def touching(self, links: tuple[int, ...], *, min_force_n: float = 1e-3) -> bool:
+        """Whether any of these hand links presses on the object with at least `min_force_n`."""
+        return self.contact_force_n(links) >= min_force_n
+
+    def close(self) -> None:
+        if self.client is not None and self.client >= 0:
+            try:
+                p.disconnect(physicsClientId=self.client)
+            except p.error:  # already gone
+                pass
+            self.client = -1
+
+    def __enter__(self) -> "World":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
