@@ -95,8 +95,8 @@ class ForceControllerConfig:
         max_duty: output saturation (|u| <= max_duty, fraction of the full PWM range).
     """
 
-    kp_per_n: float = 0.04
-    ki_per_n_s: float = 0.8
+    kp_per_n: float = 0.08
+    ki_per_n_s: float = 2.0
     kd_s_per_n: float = 0.0
     max_duty: float = 0.8
 

@@ -52,6 +52,9 @@ COUPLING: dict[str, tuple[tuple[str, float], ...]] = {
 #: Joints that no motor drives: held at zero by a position servo.
 UNACTUATED: tuple[str, ...] = ("middle_0",)
 
+#: Centre of the palm box in the palm frame (m), as generated in urdf/generate_hand.py.
+PALM_CENTER_M = (-0.031, 0.009, 0.0125)
+
 FINGERTIP_LINK = {f: f"r_hand_{f}_3" for f in ("thumb", "index", "middle", "ring", "little")}
 
 
@@ -279,6 +282,12 @@ class Hand:
         """World position (m) of a link frame, e.g. `r_hand_middle_1` (the proximal joint axis)."""
         return np.array(p.getLinkState(self.body, self.link_index[link], computeForwardKinematics=True,
                                        physicsClientId=self.client)[4])
+
+    def link_position_base(self) -> np.ndarray:
+        """World position (m) of the palm's centre (the palm box of the URDF)."""
+        pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return np.array(pos) + rot @ np.array(PALM_CENTER_M)
 
     def link_pose(self, link_index: int) -> tuple[np.ndarray, np.ndarray]:
         """World position (m) and orientation (xyzw) of a link frame, by PyBullet link index."""

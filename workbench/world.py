@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from workbench.errors import ConfigError, SimulationError
 from workbench.hand import Hand, HandConfig
-from workbench.objects import ObjectSpec, load_object
+from workbench.objects import ObjectSpec, load_object, object_pose, set_object_pose
 from workbench.tactile import Fingertip, TactileConfig
 
 #: World up in the palm frame, and the hand's base orientation (palm frame -> world), see the module docstring.
@@ -63,10 +63,35 @@ class PhysicsConfig:
 
 
 @dataclass(frozen=True)
+class SoftnessConfig:
+    """Foam densification of soft objects.
+
+    Bullet's contact spring is linear; real foam stiffens as its cells collapse. Without that, a fingertip
+    pushed with 3-6 N sinks through a 5 g, 325 N/m sponge cube (d fell from 47 to 26 mm, then the contact broke
+    and the cube was ejected: measured). At every control tick the object's contact stiffness is set to
+    k(delta) = k0 * (1 + (delta / delta_d)^2), delta the deepest current penetration and delta_d =
+    `densification_strain` * grasp width / 2. Objects stiffer than `rigid_above_n_per_m` are left alone.
+
+    Attributes:
+        densification_strain: penetration (as a fraction of the object's half pinch width) at which the
+            stiffness has doubled.
+        rigid_above_n_per_m: objects with a catalog stiffness above this are not updated (N/m).
+    """
+
+    densification_strain: float = 0.25
+    rigid_above_n_per_m: float = 5.0e4
+
+    def __post_init__(self) -> None:
+        if not 0 < self.densification_strain <= 1:
+            raise ConfigError.out_of_range("densification_strain", self.densification_strain, "in (0, 1]")
+
+
+@dataclass(frozen=True)
 class WorldConfig:
     """Everything that defines the simulated scene."""
 
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    softness: SoftnessConfig = field(default_factory=SoftnessConfig)
     hand: HandConfig = field(default_factory=HandConfig)
     tactile: TactileConfig = field(default_factory=TactileConfig)
 
@@ -107,16 +132,51 @@ class World:
         if self.config.physics.friction_anchor:
             p.changeDynamics(self.object_body, -1, frictionAnchor=1, physicsClientId=self.client)
         self.object_spec = spec
+        self._object_stiffness = spec.contact_stiffness_n_per_m
         return self.object_body
 
+    def hold_object(self, position_m, orientation_xyzw, *, max_force_n: float) -> None:
+        """The operator holds the object at a pose with a hand of limited strength.
+
+        A fixed constraint between the world and the object frame, whose force is capped at `max_force_n`: the
+        fingers closing on the object can push it a little, as they push a person's loosely held object, instead
+        of pressing against an immovable one. `release_object()` lets go.
+        """
+        self.release_object()
+        self.set_object_kinematic(position_m, orientation_xyzw)
+        com_pos, com_orn = p.getBasePositionAndOrientation(self.object_body, physicsClientId=self.client)
+        self._hold = p.createConstraint(self.object_body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+                                        com_pos, childFrameOrientation=com_orn, physicsClientId=self.client)
+        p.changeConstraint(self._hold, maxForce=max_force_n, physicsClientId=self.client)
+
+    def release_object(self) -> None:
+        if getattr(self, "_hold", None) is not None:
+            p.removeConstraint(self._hold, physicsClientId=self.client)
+        self._hold = None
+
+    def update_softness(self) -> None:
+        """Foam densification: stiffen a soft object's contacts with its current penetration (SoftnessConfig)."""
+        spec, cfg = self.object_spec, self.config.softness
+        if spec is None or spec.contact_stiffness_n_per_m > cfg.rigid_above_n_per_m:
+            return
+        cps = p.getContactPoints(bodyA=self.object_body, physicsClientId=self.client)
+        depth = max((-cp[8] for cp in cps), default=0.0)
+        delta_d = cfg.densification_strain * spec.grasp_width_m / 2.0
+        k = spec.contact_stiffness_n_per_m * (1.0 + (max(depth, 0.0) / delta_d) ** 2)
+        if abs(k - self._object_stiffness) > 0.02 * self._object_stiffness:
+            p.changeDynamics(self.object_body, -1, contactStiffness=k,
+                             contactDamping=spec.contact_damping_n_s_per_m, physicsClientId=self.client)
+            self._object_stiffness = k
+
     def remove_object(self) -> None:
+        self.release_object()
         if self.object_body is not None:
             p.removeBody(self.object_body, physicsClientId=self.client)
         self.object_body, self.object_spec = None, None
 
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Object position (m) and orientation (xyzw) in the world."""
-        pos, orn = p.getBasePositionAndOrientation(self.object_body, physicsClientId=self.client)
+        """Position (m) and orientation (xyzw) of the object's own frame (geometric centre) in the world."""
+        pos, orn = object_pose(self.client, self.object_body)
         return np.array(pos), np.array(orn)
 
     def object_velocity(self) -> tuple[np.ndarray, np.ndarray]:
@@ -125,8 +185,8 @@ class World:
         return np.array(lin), np.array(ang)
 
     def set_object_kinematic(self, pose_m, orientation_xyzw) -> None:
-        """Hold the object at a pose with zero velocity (the operator's hand)."""
-        p.resetBasePositionAndOrientation(self.object_body, pose_m, orientation_xyzw, physicsClientId=self.client)
+        """Hold the object (its own frame) at a pose with zero velocity (the operator's hand)."""
+        set_object_pose(self.client, self.object_body, position_m=pose_m, orientation_xyzw=orientation_xyzw)
         p.resetBaseVelocity(self.object_body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
 
     # -- stepping --------------------------------------------------------------------------------------------

@@ -1,0 +1,477 @@
+"""The object set: the catalog (`objects_ycb/catalog.json`), its validation, and loading into PyBullet.
+
+`catalog.json` is the only place that lists objects; this module reads it, checks every field, and hands out
+immutable `ObjectSpec`s. Frames (see `objects_ycb/README.md`): an object's origin is its geometric centre,
+local x is the pinch axis (thumb and middle finger squeeze along it, `grasp_width_m` is the extent along it),
+local z is up when presented. Softness is PyBullet's per-body contact stiffness and damping.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import math
+import re
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import pandas as pd
+
+from workbench import paths
+from workbench.errors import CatalogError, ConfigError, SimulationError, UnknownObjectError
+
+#: Catalog format version this module reads.
+CATALOG_FORMAT = 1
+#: Valid shapes, and how many numbers `dims_m` holds for each (meaning: objects_ycb/README.md).
+SHAPE_DIMS: dict[str, int] = {"sphere": 1, "ellipsoid": 3, "cylinder": 2, "box": 3, "cup": 4, "compound": 3}
+SHAPES: tuple[str, ...] = tuple(SHAPE_DIMS)
+SOFTNESS: tuple[str, ...] = ("hard", "compliant", "soft")
+SOURCES: tuple[str, ...] = ("ycb", "extra")
+#: Friction coefficients (lateral, spinning, rolling) must lie in this closed range.
+FRICTION_RANGE: tuple[float, float] = (0.0, 5.0)
+
+Source = Literal["ycb", "extra"]
+Shape = Literal["sphere", "ellipsoid", "cylinder", "box", "cup", "compound"]
+Softness = Literal["hard", "compliant", "soft"]
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One catalog entry, validated; paths resolved against the catalog's directory.
+
+    Attributes:
+        key: unique catalog key, e.g. "tennis_ball".
+        name: display name.
+        source: "ycb" (from the YCB object set) or "extra" (one of the paper's 9 additional soft objects).
+        ycb_id: YCB id such as "056_tennis_ball"; None for extras.
+        paper_name: the name the paper uses, or "".
+        shape: one of SHAPES.
+        dims_m: shape-specific sizes (m): sphere [diameter]; ellipsoid/box/compound [x, y, z] extents;
+            cylinder [diameter, height]; cup [outer diameter, height, wall, bottom].
+        grasp_width_m: extent along local x, the pinch axis (m).
+        mass_kg: mass (kg).
+        friction: lateral friction coefficient (Bullet multiplies it with the other body's).
+        spinning_friction: torsional friction lever (m).
+        rolling_friction: rolling resistance lever (m).
+        softness: "hard", "compliant" or "soft".
+        contact_stiffness_n_per_m: PyBullet contact stiffness (N/m), combined in series with the other body's.
+        contact_damping_n_s_per_m: PyBullet contact damping (N s/m), added to the other body's.
+        mesh_path: absolute path of the visual mesh (.obj).
+        urdf_path: absolute path of the URDF.
+        notes: provenance and modelling choices.
+    """
+
+    key: str
+    name: str
+    source: Source
+    ycb_id: str | None
+    paper_name: str
+    shape: Shape
+    dims_m: tuple[float, ...]
+    grasp_width_m: float
+    mass_kg: float
+    friction: float
+    spinning_friction: float
+    rolling_friction: float
+    softness: Softness
+    contact_stiffness_n_per_m: float
+    contact_damping_n_s_per_m: float
+    mesh_path: Path
+    urdf_path: Path
+    notes: str
+
+    @property
+    def is_ycb(self) -> bool:
+        """True for objects of the YCB set."""
+        return self.source == "ycb"
+
+
+#: JSON field -> kind, in the catalog's order. Kinds: str (non-empty), str0 (may be empty), str? (string or null),
+#: a tuple (one of those strings), num (> 0), num0 (>= 0), fric (in FRICTION_RANGE), dims (list > 0), file (path).
+_FIELDS: dict[str, Any] = {
+    "key": "str",
+    "name": "str",
+    "source": SOURCES,
+    "ycb_id": "str?",
+    "paper_name": "str0",
+    "shape": SHAPES,
+    "dims_m": "dims",
+    "grasp_width_m": "num",
+    "mass_kg": "num",
+    "friction": "fric",
+    "spinning_friction": "fric",
+    "rolling_friction": "fric",
+    "softness": SOFTNESS,
+    "contact_stiffness_n_per_m": "num",
+    "contact_damping_n_s_per_m": "num0",
+    "mesh": "file",
+    "urdf": "file",
+    "notes": "str0",
+}
+
+
+_KEY_PATTERN = re.compile(r"[a-z0-9_]+")
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _parse_entry(raw: object, *, index: int, path: Path) -> ObjectSpec:
+    """Validate one JSON entry and build its ObjectSpec; raises CatalogError naming file, object and field."""
+    label = f"#{index}"
+    if not isinstance(raw, dict):
+        raise CatalogError(path, label, None, f"entry must be a JSON object, got {type(raw).__name__}")
+    if isinstance(raw.get("key"), str) and raw["key"]:
+        label = raw["key"]
+    missing = [f for f in _FIELDS if f not in raw]
+    if missing:
+        raise CatalogError(path, label, missing[0], f"missing field; every entry needs: {', '.join(_FIELDS)}")
+    unknown = sorted(set(raw) - set(_FIELDS))
+    if unknown:
+        raise CatalogError(path, label, unknown[0], f"unknown field; valid fields: {', '.join(_FIELDS)}")
+
+    def fail(name: str, problem: str) -> CatalogError:
+        return CatalogError(path, label, name, f"{problem}, got {raw[name]!r}")
+
+    values: dict[str, Any] = {}
+    for name, kind in _FIELDS.items():
+        value = raw[name]
+        if isinstance(kind, tuple):
+            if not isinstance(value, str):
+                raise fail(name, f"expected a string, one of {', '.join(kind)}")
+            if value not in kind:
+                raise fail(name, f"unknown {name}; valid: {', '.join(kind)}")
+        elif kind in ("str", "str0", "file"):
+            if not isinstance(value, str):
+                raise fail(name, "expected a string")
+            if kind != "str0" and not value.strip():
+                raise fail(name, "expected a non-empty string")
+        elif kind == "str?":
+            if value is not None and (not isinstance(value, str) or not value.strip()):
+                raise fail(name, "expected a non-empty string or null")
+        elif kind in ("num", "num0", "fric"):
+            if not _is_number(value) or not math.isfinite(value):
+                raise fail(name, "expected a finite number")
+            value = float(value)
+            if kind == "num" and value <= 0.0:
+                raise fail(name, "expected a positive number")
+            if kind == "num0" and value < 0.0:
+                raise fail(name, "expected a number >= 0")
+            lo, hi = FRICTION_RANGE
+            if kind == "fric" and not lo <= value <= hi:
+                raise fail(name, f"expected a coefficient in [{lo:g}, {hi:g}]")
+        elif kind == "dims":
+            if not isinstance(value, list) or not all(_is_number(v) and math.isfinite(v) for v in value):
+                raise fail(name, "expected a list of finite numbers (m)")
+            if any(v <= 0.0 for v in value):
+                raise fail(name, "expected every size to be positive")
+            value = tuple(float(v) for v in value)
+        values[name] = value
+
+    if not _KEY_PATTERN.fullmatch(values["key"]):
+        raise fail("key", "expected lower-case letters, digits and underscores (keys are used in KEY,KEY lists)")
+    n_dims = SHAPE_DIMS[values["shape"]]
+    if len(values["dims_m"]) != n_dims:
+        raise fail("dims_m", f"shape {values['shape']!r} takes {n_dims} number{'s' if n_dims != 1 else ''}")
+    if values["source"] == "ycb" and values["ycb_id"] is None:
+        raise fail("ycb_id", "a YCB object needs its YCB id")
+    if values["source"] == "extra" and values["ycb_id"] is not None:
+        raise fail("ycb_id", "an extra object has ycb_id null")
+    resolved = {}
+    for name in ("mesh", "urdf"):
+        file = (path.parent / values.pop(name)).resolve()
+        if not file.is_file():
+            raise CatalogError(path, label, name, f"file not found: {file}")
+        resolved[f"{name}_path"] = file
+    return ObjectSpec(**values, **resolved)
+
+
+class Catalog:
+    """The object set: an ordered, immutable collection of ObjectSpec, indexed by key."""
+
+    def __init__(self, specs: Sequence[ObjectSpec], *, path: Path | None = None):
+        self._specs: tuple[ObjectSpec, ...] = tuple(specs)
+        self._by_key: dict[str, ObjectSpec] = {s.key: s for s in self._specs}
+        if len(self._by_key) != len(self._specs):
+            raise ValueError("duplicate keys in catalog")
+        self.path = path
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """Object keys, in catalog order."""
+        return tuple(s.key for s in self._specs)
+
+    def __getitem__(self, key: str) -> ObjectSpec:
+        try:
+            return self._by_key[key]
+        except (KeyError, TypeError):
+            raise UnknownObjectError(str(key), self.keys) from None
+
+    def __iter__(self) -> Iterator[ObjectSpec]:
+        return iter(self._specs)
+
+    def __len__(self) -> int:
+        return len(self._specs)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._by_key
+
+    def __repr__(self) -> str:
+        return f"Catalog({len(self)} objects from {self.path})"
+
+    def select(self, spec: str) -> list[ObjectSpec]:
+        """Objects named by a selection string.
+
+        Args:
+            spec: "all", "ycb", "extra", or comma-separated keys ("apple,tennis_ball"), in the order given.
+
+        Returns:
+            The selected specs (catalog order for "all"/"ycb"/"extra").
+
+        Raises:
+            UnknownObjectError: a key the catalog does not list (the message lists the known keys).
+            ConfigError: an empty selection or a key named twice.
+        """
+        text = spec.strip()
+        if text == "all":
+            return list(self._specs)
+        if text in SOURCES:
+            return [s for s in self._specs if s.source == text]
+        keys = [k.strip() for k in text.split(",")]
+        if not text or any(not k for k in keys):
+            raise ConfigError.out_of_range("objects", spec, "'all', 'ycb', 'extra' or KEY,KEY,... without empty items")
+        seen: set[str] = set()
+        for k in keys:
+            if k in seen:
+                raise ConfigError.out_of_range("objects", spec, f"each key once ({k!r} is repeated)")
+            seen.add(k)
+        return [self[k] for k in keys]
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per object, one column per ObjectSpec field (paths as strings), plus `is_ycb`."""
+        rows = []
+        for s in self._specs:
+            row = asdict(s)
+            row["mesh_path"], row["urdf_path"] = str(s.mesh_path), str(s.urdf_path)
+            row["is_ycb"] = s.is_ycb
+            rows.append(row)
+        columns = [f.name for f in fields(ObjectSpec)] + ["is_ycb"]
+        return pd.DataFrame(rows, columns=columns)
+
+
+def _read_catalog(path: Path) -> Catalog:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CatalogError(path, None, None, "catalog file not found") from None
+    except OSError as exc:
+        raise CatalogError(path, None, None, f"cannot read the catalog: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        problem = f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+        raise CatalogError(path, None, None, problem) from None
+    if not isinstance(data, dict):
+        problem = f'expected a JSON object {{"format": 1, "objects": [...]}}, got {type(data).__name__}'
+        raise CatalogError(path, None, None, problem)
+    if data.get("format") != CATALOG_FORMAT:
+        raise CatalogError(path, None, "format", f"expected format {CATALOG_FORMAT}, got {data.get('format')!r}")
+    objects = data.get("objects")
+    if not isinstance(objects, list) or not objects:
+        raise CatalogError(path, None, "objects", "expected a non-empty list of entries")
+    specs: list[ObjectSpec] = []
+    seen: dict[str, int] = {}
+    for index, raw in enumerate(objects):
+        spec = _parse_entry(raw, index=index, path=path)
+        if spec.key in seen:
+            raise CatalogError(path, spec.key, "key", f"duplicate key (entries #{seen[spec.key]} and #{index})")
+        seen[spec.key] = index
+        specs.append(spec)
+    return Catalog(specs, path=path)
+
+
+@functools.lru_cache(maxsize=1)
+def _default_catalog() -> Catalog:
+    return _read_catalog(Path(paths.CATALOG))
+
+
+def load_catalog(path: str | Path | None = None) -> Catalog:
+    """Read and validate a catalog.
+
+    Args:
+        path: catalog file; None for the project's `objects_ycb/catalog.json` (read once, then cached).
+
+    Returns:
+        The validated Catalog.
+
+    Raises:
+        CatalogError: unreadable file, bad JSON (with line and column), or an entry with a missing, unknown or
+            invalid field, a duplicate key, or a missing mesh/URDF file. The message names the file, the object
+            and the field.
+    """
+    if path is None:
+        return _default_catalog()
+    return _read_catalog(Path(path))
+
+
+def load_object(
+    client_id: int,
+    spec: ObjectSpec,
+    *,
+    position_m: Sequence[float] = (0.0, 0.0, 0.0),
+    orientation_xyzw: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+    fixed_base: bool = False,
+) -> int:
+    """Load an object's URDF into a PyBullet client and apply the catalog's contact parameters.
+
+    The URDF is loaded with its own inertia (`URDF_USE_INERTIA_FROM_FILE`, otherwise Bullet would guess it from
+    the collision shapes) and true cylinders (`URDF_USE_IMPLICIT_CYLINDER`, otherwise a cylinder becomes a
+    faceted hull 1 mm too wide). Friction, contact stiffness and damping are then set from `spec` on every link,
+    so the catalog, not the URDF text, is authoritative. Sleeping is disabled: a resting object must still
+    answer slow finger motion.
+
+    Args:
+        client_id: PyBullet physics client id.
+        spec: the object.
+        position_m: base (geometric centre) position in the world (3,), m.
+        orientation_xyzw: base orientation quaternion (4,), PyBullet's x, y, z, w order.
+        fixed_base: load with a fixed base (for inspection; trials use a free object).
+
+    Returns:
+        The PyBullet body id.
+
+    Raises:
+        SimulationError: PyBullet could not load the URDF, or the URDF's mass is not the catalog's (stale files).
+
+    Note:
+        `getBasePositionAndOrientation` / `resetBasePositionAndOrientation` then read and write the centre of
+        mass and principal axes, not the object frame; use `object_pose` / `set_object_pose` for the latter.
+    """
+    import pybullet as p
+
+    position = [float(v) for v in position_m]
+    orientation = [float(v) for v in orientation_xyzw]
+    if len(position) != 3 or len(orientation) != 4:
+        raise ConfigError.out_of_range("position_m/orientation_xyzw", (position_m, orientation_xyzw),
+                                       "3 position values (m) and a 4-value quaternion (x, y, z, w)")
+    flags = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_IMPLICIT_CYLINDER
+    try:
+        body = p.loadURDF(str(spec.urdf_path), basePosition=position, baseOrientation=orientation,
+                          useFixedBase=fixed_base, flags=flags, physicsClientId=client_id)
+    except p.error as exc:
+        raise SimulationError(f"cannot load object {spec.key!r} from {spec.urdf_path}: {exc}") from None
+    urdf_mass = p.getDynamicsInfo(body, -1, physicsClientId=client_id)[0]
+    if not fixed_base and not math.isclose(urdf_mass, spec.mass_kg, rel_tol=1e-6):  # a fixed base reports 0 kg
+        p.removeBody(body, physicsClientId=client_id)
+        raise SimulationError(
+            f"object {spec.key!r}: {spec.urdf_path.name} has mass {urdf_mass:g} kg but the catalog says "
+            f"{spec.mass_kg:g} kg; regenerate the object set with `python objects_ycb/generate.py`")
+    for link in range(-1, p.getNumJoints(body, physicsClientId=client_id)):
+        p.changeDynamics(
+            body, link,
+            lateralFriction=spec.friction,
+            spinningFriction=spec.spinning_friction,
+            rollingFriction=spec.rolling_friction,
+            contactStiffness=spec.contact_stiffness_n_per_m,
+            contactDamping=spec.contact_damping_n_s_per_m,
+            activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+            physicsClientId=client_id,
+        )
+    return body
+
+
+def object_pose(client_id: int, body_id: int) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    """The pose of an object's own frame (geometric centre, x = pinch axis) in the world.
+
+    PyBullet's `getBasePositionAndOrientation` reports the inertial frame: the centre of mass, with axes along
+    the principal axes of inertia. Those differ from the object frame for the pear, the cup and the rubber duck
+    (whose principal axes are also rotated); this undoes the local inertial transform.
+
+    Args:
+        client_id: PyBullet physics client id.
+        body_id: a body loaded by `load_object`.
+
+    Returns:
+        (position_m (3,), orientation_xyzw (4,)) of the object frame in the world.
+    """
+    import pybullet as p
+
+    com_pos, com_orn = p.getBasePositionAndOrientation(body_id, physicsClientId=client_id)
+    info = p.getDynamicsInfo(body_id, -1, physicsClientId=client_id)
+    inv_pos, inv_orn = p.invertTransform(info[3], info[4])
+    pos, orn = p.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+    return tuple(pos), tuple(orn)
+
+
+def set_object_pose(
+    client_id: int,
+    body_id: int,
+    *,
+    position_m: Sequence[float],
+    orientation_xyzw: Sequence[float],
+) -> None:
+    """Teleport an object so that its own frame (not its centre of mass) is at the given world pose.
+
+    `resetBasePositionAndOrientation` places the inertial frame; this applies the local inertial transform
+    first, so it is the inverse of `object_pose`. Velocities are left unchanged.
+
+    Args:
+        client_id: PyBullet physics client id.
+        body_id: a body loaded by `load_object`.
+        position_m: object-frame origin in the world (3,), m.
+        orientation_xyzw: object-frame orientation (4,), x, y, z, w.
+    """
+    import pybullet as p
+
+    info = p.getDynamicsInfo(body_id, -1, physicsClientId=client_id)
+    pos, orn = p.multiplyTransforms([float(v) for v in position_m], [float(v) for v in orientation_xyzw],
+                                    info[3], info[4])
+    p.resetBasePositionAndOrientation(body_id, pos, orn, physicsClientId=client_id)
+
+
+# --- command line ---------------------------------------------------------------------------------------------
+
+def configure_objects(parser: argparse.ArgumentParser) -> None:
+    """Options of `workbench objects`."""
+    parser.add_argument("--json", action="store_true", help="print the catalog entries as JSON")
+    parser.add_argument("--select", default="all", metavar="SPEC",
+                        help="'all' (default), 'ycb', 'extra' or KEY,KEY,...")
+    parser.add_argument("--catalog", type=Path, default=None, metavar="PATH",
+                        help=f"catalog file (default: {paths.CATALOG})")
+
+
+def _table(specs: Sequence[ObjectSpec]) -> str:
+    header = ("key", "name", "source", "shape", "pinch mm", "mass g", "friction", "softness", "stiffness N/m")
+    rows = [(s.key, s.name, s.source, s.shape, f"{s.grasp_width_m * 1000:.1f}", f"{s.mass_kg * 1000:.1f}",
+             f"{s.friction:.2f}", s.softness, f"{s.contact_stiffness_n_per_m:.0f}") for s in specs]
+    numeric = {4, 5, 6, 8}
+    widths = [max(len(r[i]) for r in (header, *rows)) for i in range(len(header))]
+
+    def fmt(row: Sequence[str]) -> str:
+        cells = (c.rjust(w) if i in numeric else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
+        return "  ".join(cells).rstrip()
+
+    return "\n".join([fmt(header), fmt(["-" * w for w in widths]), *(fmt(r) for r in rows)])
+
+
+def run_objects(args: argparse.Namespace) -> int:
+    """Print the catalog (or a selection of it) as a table, or as JSON with `--json`."""
+    catalog = load_catalog(args.catalog)
+    specs = catalog.select(args.select)
+    if args.json:
+        entries = []
+        for s in specs:
+            entry = asdict(s)
+            entry["mesh_path"], entry["urdf_path"] = str(s.mesh_path), str(s.urdf_path)
+            entry["dims_m"] = list(s.dims_m)
+            entries.append(entry)
+        print(json.dumps(entries, indent=2))
+    else:
+        print(_table(specs))
+        n_ycb = sum(s.is_ycb for s in specs)
+        print(f"\n{len(specs)} objects ({n_ycb} YCB, {len(specs) - n_ycb} extra) from {catalog.path}")
+    return 0

@@ -1,0 +1,511 @@
+"""One exploratory trial, end to end (paper, Section IV-B): open, place, approach, stabilize, squeeze, wrap.
+
+    result = run_trial("tennis_ball", "stabilized", seed=3)
+
+Conditions: "stabilized" runs the full stabilizer (the stable-grasp model sets alpha_o^r and Theta_np from d);
+"benchmark" is the paper's: the model is off, alpha_o^r is the object position when both fingers first touch and
+Theta_np stays at the configuration of that moment. Low- and high-level controllers run in both.
+
+The controllers run at `control_period_s` (20 ms, as on the robot); the physics steps at 2 ms in between.
+Every random draw (the operator's placement, sensor noise) comes from one Generator seeded by `seed`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+
+from workbench import tactile
+from workbench.controllers import ForceController, ForceControllerConfig, GripController, GripControllerConfig, \
+    min_jerk, object_position_rad
+from workbench.errors import ConfigError
+from workbench.features import ENCODER_CHANNELS, GRASP_CHANNELS, THETA_GRASP_FIN, THETA_GRASP_INIT, THETA_WRAP, \
+    TAU, WRAP_CHANNELS
+from workbench.objects import load_catalog
+from workbench.operator import OperatorConfig, draw_placement
+from workbench.results import CONDITIONS, TrialResult
+from workbench.stable_grasp import OUTPUT_MOTORS, StableGraspModel
+from workbench.world import World, WorldConfig
+
+#: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
+PROTOCOL_VERSION = 1
+
+#: The open hand (motor angles, rad): thumb opposed, distal joints slightly flexed, the pinch aperture about 90 mm.
+OPEN_POSE: dict[str, float] = {
+    "adduction": 0.0, "thumb_opposition": 1.33, "thumb_proximal": 0.0, "thumb_distal": 0.4,
+    "index_proximal": 0.0, "index_distal": 0.0, "middle_proximal": 0.2, "middle_distal": 0.4, "ring_little": 0.0,
+}
+#: A point on the fingertip pad (taxel frame, m): between taxels 1 and 6, on the cover's surface.
+PAD_POINT_TAXEL_M = np.array([-0.0122, 0.0065, 0.0])
+PINCH_FINGERS = ("thumb", "middle")
+WRAP_FINGERS = ("index", "ring", "little")
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """Timings, grip strengths and thresholds of the exploratory protocol.
+
+    The iCub code uses stabilize 4 s, squeeze 4 s, proximal closure 3 s and distal closure 4 s; the simulated
+    hand settles faster (force loop: 0.2 s, object position: about 1 s), so the phases are shorter, except the
+    paper's 3 s wait while squeezing.
+
+    Attributes:
+        control_period_s: controller period (s).
+        contact_threshold_n: a fingertip is in contact when its force estimate exceeds this (N).
+        approach_duty: proximal motors' duty cycle while closing on the object.
+        approach_timeout_s: no contact on both fingers by then -> status "no_contact" (s).
+        touch_force_n: force set-point of a finger that touched first, while the other still closes (N).
+        grip_init_n: the stabilization grip strength (N), the minimum that holds every object of the set.
+        grip_squeeze_n: the squeezing grip strength (N).
+        operator_grip_n: the operator's hand holds the object with at most its weight plus this force (N).
+        release_after_s: the operator lets go this long after both fingertips first touch, once the grip is
+            closing on the object (s).
+        grip_ramp_s: time to raise the grip from the touch force to the stabilization grip (s).
+        stabilize_s: duration of the stabilization phase (s).
+        reference_move_s: duration of the minimum-jerk moves of alpha_o^r and Theta_np (s).
+        squeeze_ramp_s: time to raise the grip to the squeeze value (s).
+        squeeze_wait_s: the paper's wait before reading the taxels (s).
+        wrap_s: the longest the remaining fingers close before Theta_wrap is read (s).
+        wrap_duty: index proximal duty cycle while wrapping.
+        wrap_speed_rad_s: ring+little motor closing speed (rad/s).
+        wrap_touch_n: a wrapping finger stops when any of its links presses with this force (N).
+        drop_distance_m: object further than this from where it was grasped -> "dropped" (m).
+        unstable_speed_m_s: object faster than this when a feature is recorded -> "unstable" (m/s).
+        record_series: keep the time series sampled at the control period.
+    """
+
+    control_period_s: float = 0.02
+    contact_threshold_n: float = 0.15
+    approach_duty: float = 0.12
+    approach_timeout_s: float = 2.0
+    touch_force_n: float = 0.3
+    grip_init_n: float = 3.0
+    grip_squeeze_n: float = 6.0
+    operator_grip_n: float = 3.0
+    release_after_s: float = 0.4
+    grip_ramp_s: float = 0.3
+    stabilize_s: float = 2.0
+    reference_move_s: float = 1.0
+    squeeze_ramp_s: float = 0.5
+    squeeze_wait_s: float = 3.0
+    wrap_s: float = 1.5
+    wrap_duty: float = 0.12
+    wrap_speed_rad_s: float = 2.0
+    wrap_touch_n: float = 0.05
+    drop_distance_m: float = 0.04
+    unstable_speed_m_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        positive = ("control_period_s", "contact_threshold_n", "approach_timeout_s", "grip_init_n",
+                    "grip_squeeze_n", "stabilize_s", "squeeze_wait_s", "wrap_s", "drop_distance_m",
+                    "unstable_speed_m_s", "wrap_speed_rad_s")
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError.out_of_range(name, v, "a finite value > 0")
+        for name in ("approach_duty", "wrap_duty"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ConfigError.out_of_range(name, getattr(self, name), "in (0, 1]")
+        if self.grip_squeeze_n < self.grip_init_n:
+            raise ConfigError(f"grip_squeeze_n={self.grip_squeeze_n} must be >= grip_init_n={self.grip_init_n}")
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything that determines a trial's outcome besides the object, condition and seed."""
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
+    force: ForceControllerConfig = field(default_factory=ForceControllerConfig)
+    grip: GripControllerConfig = field(default_factory=GripControllerConfig)
+    stable_grasp_model: str | None = None  # path; None = data/stable_grasp/gmm.json
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def provenance(config: TrialConfig) -> dict:
+    """What determines a trial's result beyond its config: the protocol version and the stable-grasp model."""
+    import hashlib
+
+    from workbench.stable_grasp import DEFAULT_MODEL
+
+    path = DEFAULT_MODEL if config.stable_grasp_model is None else config.stable_grasp_model
+    try:
+        digest = hashlib.sha256(open(path, "rb").read()).hexdigest()[:16]
+    except OSError:
+        digest = "missing"
+    return {"protocol_version": PROTOCOL_VERSION, "stable_grasp_model_sha256": digest}
+
+
+class TrialFailed(Exception):
+    """Internal: ends a trial early with a status."""
+
+    def __init__(self, status: str, message: str):
+        super().__init__(message)
+        self.status = status
+
+
+class _Trial:
+    """The state of one running trial; `run_trial` is the public entry point."""
+
+    def __init__(self, object_key: str, condition: str, seed: int, config: TrialConfig, record_series: bool,
+                 gui: bool = False, on_tick=None):
+        if condition not in CONDITIONS:
+            raise ConfigError(f"unknown condition {condition!r}; expected one of {', '.join(CONDITIONS)}")
+        self.spec = load_catalog()[object_key]
+        self.condition = condition
+        self.seed = int(seed)
+        self.cfg = config
+        self.pc = config.protocol
+        self.rng = np.random.default_rng(self.seed)
+        self.record = record_series
+        self.on_tick = on_tick
+        self.rows: list[dict] = []
+        self.world = World(config.world, gui=gui)
+        self.hand = self.world.hand
+        self.tcfg = config.world.tactile
+        dt = config.world.physics.time_step_s
+        self.substeps = max(1, int(round(self.pc.control_period_s / dt)))
+        self.dt_ctrl = self.substeps * dt
+        self.force_ctl = {f: ForceController(config.force) for f in PINCH_FINGERS}
+        self.grip_ctl = GripController(config.grip)
+        self.model = StableGraspModel.load(config.stable_grasp_model) if condition == "stabilized" else None
+        self.phase = "open"
+        self.phase_end: dict[str, float] = {}
+        self.features: dict[str, float] = {}
+        self.extras: dict[str, float] = {}
+        # controller state shown in the series
+        self.f_ref = {f: 0.0 for f in PINCH_FINGERS}
+        self.alpha_ref = math.nan
+        self.grip_ref = 0.0
+        self.grasp_centre: np.ndarray | None = None
+        self._recent: list[np.ndarray] = []  # object positions of the last control ticks
+
+    # -- sensing ---------------------------------------------------------------------------------------------
+    def sense(self) -> dict:
+        """Read taxels of every fingertip, force estimates, contact points, alpha_o and d."""
+        w, obj = self.world, self.world.object_body
+        w.update_softness()
+        taxels = {f: w.fingertips[f].read(obj, self.rng) for f in w.fingertips}
+        force = {f: float(tactile.force_estimate_n(taxels[f], self.tcfg)) for f in taxels}
+        contact = {f: self._contact_point(f, taxels[f]) for f in PINCH_FINGERS}
+        a = self.hand.link_position("r_hand_thumb_1")
+        b = self.hand.link_position("r_hand_middle_1")
+        alpha = object_position_rad(a, b, contact["thumb"], contact["middle"])
+        d = float(np.linalg.norm(contact["thumb"] - contact["middle"]))
+        return {"taxels": taxels, "force": force, "contact": contact, "alpha": alpha, "d": d}
+
+    def _contact_point(self, finger: str, counts: np.ndarray) -> np.ndarray:
+        """Contact point (world, m): the response-weighted centroid of the taxels, or the pad centre if none."""
+        pos, orn = self.hand.link_pose(self.hand.fingertip_links[finger])
+        rot = np.array(_matrix(orn))
+        total = counts.sum()
+        local = (counts @ tactile.TAXEL_POSITIONS_M) / total if total > 0 else PAD_POINT_TAXEL_M
+        return pos + rot @ (tactile.TAXEL_TO_LINK @ local)
+
+    def clear_of_hand(self, position: np.ndarray) -> np.ndarray:
+        """Move a presented object away from the palm until only the thumb and middle fingertips will reach it.
+
+        The operator holds the object between the fingertips, not against the palm or the phalanges: with the
+        thumb and middle closed to the object's width (a kinematic preview), every hand link other than the
+        two fingertips must clear the object, else it is moved out, perpendicular to the pinch axis, in 2 mm
+        steps (up to 60 mm). Large objects (the 130 mm tea box) are so pinched near an edge, as a person would
+        hand them over. The hand is put back in its open pose afterwards.
+        """
+        import pybullet as p
+
+        hand, c, obj = self.hand, self.world.client, self.world.object_body
+        thumb_pad, middle_pad = self.pad_points()
+        axis = (middle_pad - thumb_pad) / np.linalg.norm(middle_pad - thumb_pad)
+        out = position - hand.link_position_base()
+        out -= (out @ axis) * axis
+        out /= np.linalg.norm(out)
+        # preview: close both proximal joints together until the pads are the object's width apart
+        width = self.spec.grasp_width_m
+        pose = dict(OPEN_POSE)
+        for _ in range(60):
+            tp, mp = self.pad_points()
+            if np.linalg.norm(mp - tp) <= width:
+                break
+            pose["thumb_proximal"] += 0.02
+            pose["middle_proximal"] += 0.02
+            hand.reset(pose)
+        tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
+        others = [-1] + [j for j in hand.link_index.values() if j not in tips]
+        orn = self.placement.orientation_xyzw
+        pos = position
+        for k in range(31):
+            pos = position + 0.002 * k * out
+            self.world.set_object_kinematic(pos.tolist(), orn)
+            p.performCollisionDetection(physicsClientId=c)
+            if not any(p.getClosestPoints(obj, hand.body, 0.001, linkIndexB=j, physicsClientId=c) for j in others):
+                break
+        hand.reset(OPEN_POSE)
+        return pos
+
+    def pad_points(self) -> tuple[np.ndarray, np.ndarray]:
+        out = []
+        for f in PINCH_FINGERS:
+            pos, orn = self.hand.link_pose(self.hand.fingertip_links[f])
+            out.append(pos + np.array(_matrix(orn)) @ (tactile.TAXEL_TO_LINK @ PAD_POINT_TAXEL_M))
+        return out[0], out[1]
+
+    # -- stepping --------------------------------------------------------------------------------------------
+    def tick(self, s: dict) -> None:
+        """Record the series row for this control tick, then advance one control period."""
+        if self.record or self.on_tick is not None:
+            row = self._row(s)
+            if self.record:
+                self.rows.append(row)
+            if self.on_tick is not None:
+                self.on_tick(self, row)
+        self.world.step(self.substeps)
+        self._check_physics()
+        self._recent.append(self.world.object_pose()[0])
+        if len(self._recent) > 20:
+            del self._recent[0]
+
+    def _row(self, s: dict) -> dict:
+        pos, orn = self.world.object_pose()
+        enc = self.hand.encoders_deg()
+        row = {"t_s": self.world.time_s, "phase": self.phase,
+               "f_thumb_n": s["force"]["thumb"], "f_middle_n": s["force"]["middle"],
+               "f_thumb_ref_n": self.f_ref["thumb"], "f_middle_ref_n": self.f_ref["middle"],
+               "grip_n": (s["force"]["thumb"] + s["force"]["middle"]) / 2.0, "grip_ref_n": self.grip_ref,
+               "alpha_rad": s["alpha"], "alpha_ref_rad": self.alpha_ref, "d_m": s["d"],
+               "duty_thumb": float(self.hand.commands[0]), "duty_middle": float(self.hand.commands[2])}
+        row.update({f"enc_{c}_deg": float(v) for c, v in zip(ENCODER_CHANNELS, enc)})
+        mp = self.hand.motor_positions()
+        row.update({f"motor_{m}_rad": float(v) for m, v in mp.items()})
+        for f, counts in s["taxels"].items():
+            row.update({f"taxel_{f}_{i:02d}": float(v) for i, v in enumerate(counts)})
+        row.update({"obj_x_m": pos[0], "obj_y_m": pos[1], "obj_z_m": pos[2],
+                    "obj_qx": orn[0], "obj_qy": orn[1], "obj_qz": orn[2], "obj_qw": orn[3]})
+        for f in PINCH_FINGERS:
+            row.update({f"contact_{f}_{k}_m": float(v) for k, v in zip("xyz", s["contact"][f])})
+        return row
+
+    def _check_physics(self) -> None:
+        pos, _ = self.world.object_pose()
+        lin, _ = self.world.object_velocity()
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))) or np.linalg.norm(lin) > 10.0:
+            raise TrialFailed("physics_error", f"object state diverged (speed {np.linalg.norm(lin):.1f} m/s)")
+
+    def end_phase(self) -> None:
+        self.phase_end[self.phase] = self.world.time_s
+
+    def check_held(self, s: dict) -> None:
+        pos, _ = self.world.object_pose()
+        if self.grasp_centre is not None and np.linalg.norm(pos - self.grasp_centre) > self.pc.drop_distance_m:
+            raise TrialFailed("dropped", f"object moved {np.linalg.norm(pos - self.grasp_centre) * 1000:.0f} mm "
+                                         f"from where it was grasped during {self.phase}")
+        lost = [f for f in PINCH_FINGERS if s["force"][f] < 0.02]
+        if len(lost) == 2:
+            self._lost_ticks += 1
+            if self._lost_ticks * self.dt_ctrl >= 0.2:
+                raise TrialFailed("dropped", f"both fingertips lost the object during {self.phase}")
+        else:
+            self._lost_ticks = 0
+
+    def check_still(self, what: str) -> None:
+        """The object must not drift when a feature is read: its mean speed over the last 0.1 s (contact
+        vibration of a light soft object averages out; slip does not)."""
+        n = max(1, int(round(0.1 / self.dt_ctrl)))
+        if len(self._recent) <= n:
+            return
+        speed = float(np.linalg.norm(self._recent[-1] - self._recent[-1 - n]) / (n * self.dt_ctrl))
+        if speed > self.pc.unstable_speed_m_s:
+            raise TrialFailed("unstable", f"object moving at {speed:.3f} m/s when {what} was recorded")
+
+    # -- control ---------------------------------------------------------------------------------------------
+    def pinch_control(self, s: dict, alpha_ref: float, grip: float) -> None:
+        f_th, f_mid = self.grip_ctl.step(alpha_ref, s["alpha"], grip, self.dt_ctrl)
+        self.f_ref = {"thumb": f_th, "middle": f_mid}
+        self.alpha_ref, self.grip_ref = alpha_ref, grip
+        for f in PINCH_FINGERS:
+            self.hand.set_voltage(f"{f}_proximal", self.force_ctl[f].step(self.f_ref[f], s["force"][f], self.dt_ctrl))
+
+    def encoders(self, channels) -> np.ndarray:
+        enc = dict(zip(ENCODER_CHANNELS, self.hand.encoders_deg()))
+        return np.array([enc[c] for c in channels])
+
+    # -- phases ----------------------------------------------------------------------------------------------
+    def run(self) -> None:
+        pc, hand, w = self.pc, self.hand, self.world
+        self._lost_ticks = 0
+        # 1. open
+        hand.reset(OPEN_POSE)
+        w.step(1)
+        self.end_phase()
+        # 2. place
+        self.phase = "place"
+        thumb_pad, middle_pad = self.pad_points()
+        self.placement = draw_placement(self.rng, thumb_pad_m=thumb_pad, middle_pad_m=middle_pad,
+                                        grasp_width_m=self.spec.grasp_width_m, config=self.cfg.operator)
+        w.add_object(self.spec, position_m=self.placement.position_m,
+                     orientation_xyzw=self.placement.orientation_xyzw)
+        held = (self.clear_of_hand(np.array(self.placement.position_m)), self.placement.orientation_xyzw)
+        w.hold_object(*held, max_force_n=self.spec.mass_kg * self.cfg.world.physics.gravity_m_s2
+                      + pc.operator_grip_n)
+        w.step(1)
+        self.end_phase()
+        # 3. approach: close thumb and middle until both touch; a finger that touched holds a light force
+        self.phase = "approach"
+        touched = {f: False for f in PINCH_FINGERS}
+        t0 = w.time_s
+        while True:
+            s = self.sense()
+            for f in PINCH_FINGERS:
+                if not touched[f] and s["force"][f] > pc.contact_threshold_n:
+                    touched[f] = True
+                    self.force_ctl[f].reset(pc.approach_duty)
+                if touched[f]:
+                    self.f_ref[f] = pc.touch_force_n
+                    hand.set_voltage(f"{f}_proximal", self.force_ctl[f].step(pc.touch_force_n, s["force"][f],
+                                                                              self.dt_ctrl))
+                else:
+                    self.f_ref[f] = 0.0
+                    hand.set_voltage(f"{f}_proximal", pc.approach_duty)
+            if all(touched.values()):
+                break
+            if w.time_s - t0 > pc.approach_timeout_s:
+                missing = [f for f in PINCH_FINGERS if not touched[f]]
+                raise TrialFailed("no_contact", f"{' and '.join(missing)} found no contact in "
+                                                f"{pc.approach_timeout_s:.1f} s")
+            self.tick(s)
+        self.end_phase()
+        # contact: the operator lets go once the grip closes (release_after_s into stabilize)
+        self.grasp_centre = w.object_pose()[0]
+        alpha_contact, d_contact = s["alpha"], s["d"]
+        theta_np_contact = {m: hand.motor_positions()[m] for m in OUTPUT_MOTORS}
+        self.extras.update({"alpha_contact_rad": alpha_contact, "d_contact_m": d_contact})
+        if self.model is not None:
+            pred = self.model.predict(d_contact)
+            alpha_target, theta_target = pred.alpha_ref_rad, pred.theta_np_rad
+        else:
+            alpha_target, theta_target = alpha_contact, theta_np_contact
+        for f in PINCH_FINGERS:
+            self.force_ctl[f].reset(hand.commands[0 if f == "thumb" else 2])
+        self.grip_ctl.reset()
+        # 4. stabilize
+        self.phase = "stabilize"
+        t0 = w.time_s
+        while w.time_s - t0 < pc.stabilize_s - 1e-9:
+            a = min_jerk(w.time_s - t0, pc.reference_move_s)
+            for m in OUTPUT_MOTORS:
+                hand.set_position(m, theta_np_contact[m] + a * (theta_target[m] - theta_np_contact[m]))
+            s = self.sense()
+            self.check_held(s)
+            alpha_ref = alpha_contact + a * (alpha_target - alpha_contact)
+            grip = pc.touch_force_n + min_jerk(w.time_s - t0, pc.grip_ramp_s) * (pc.grip_init_n - pc.touch_force_n)
+            self.pinch_control(s, alpha_ref, grip)
+            if w.time_s - t0 >= pc.release_after_s:
+                w.release_object()
+            self.tick(s)
+        s = self.sense()
+        self.check_held(s)
+        w.release_object()
+        self.check_still("Theta_grasp_init")
+        self.features.update(zip(THETA_GRASP_INIT, self.encoders(GRASP_CHANNELS)))
+        self.extras.update({"alpha_stabilized_rad": s["alpha"], "d_stabilized_m": s["d"],
+                            "alpha_target_rad": alpha_target})
+        self.end_phase()
+        # 5. squeeze
+        self.phase = "squeeze"
+        t0 = w.time_s
+        while w.time_s - t0 < pc.squeeze_ramp_s + pc.squeeze_wait_s - 1e-9:
+            s = self.sense()
+            self.check_held(s)
+            grip = pc.grip_init_n + min_jerk(w.time_s - t0, pc.squeeze_ramp_s) * (pc.grip_squeeze_n - pc.grip_init_n)
+            self.pinch_control(s, alpha_target, grip)
+            self.tick(s)
+        s = self.sense()
+        self.check_held(s)
+        self.check_still("tau")
+        self.features.update(zip(TAU, np.concatenate([s["taxels"]["thumb"], s["taxels"]["middle"]])))
+        self.features.update(zip(THETA_GRASP_FIN, self.encoders(GRASP_CHANNELS)))
+        self.extras.update({"alpha_squeezed_rad": s["alpha"], "d_squeezed_m": s["d"],
+                            "f_thumb_squeezed_n": s["force"]["thumb"], "f_middle_squeezed_n": s["force"]["middle"]})
+        self.end_phase()
+        # 6. wrap: close index, ring and little until each touches the object
+        self.phase = "wrap"
+        t0 = w.time_s
+        closing = {f: True for f in WRAP_FINGERS}
+        ring_little = hand.motor_positions()["ring_little"]
+        index_distal = hand.motor_positions()["index_distal"]
+        while w.time_s - t0 < pc.wrap_s - 1e-9 and any(closing.values()):
+            s = self.sense()
+            self.check_held(s)
+            self.pinch_control(s, alpha_target, pc.grip_squeeze_n)
+            for f in WRAP_FINGERS:
+                if closing[f] and w.contact_force_n(hand.finger_links[f]) > pc.wrap_touch_n:
+                    closing[f] = False
+            if closing["index"]:
+                hand.set_voltage("index_proximal", pc.wrap_duty)
+                index_distal += pc.wrap_speed_rad_s * self.dt_ctrl
+                hand.set_position("index_distal", index_distal)
+            else:
+                hand.set_voltage("index_proximal", pc.wrap_duty / 3.0)  # keep a light touch
+            if closing["ring"] and closing["little"]:
+                ring_little += pc.wrap_speed_rad_s * self.dt_ctrl
+                hand.set_position("ring_little", ring_little)
+            self.tick(s)
+        s = self.sense()
+        self.check_held(s)
+        self.features.update(zip(THETA_WRAP, self.encoders(WRAP_CHANNELS)))
+        self.extras.update({f"wrap_touch_{f}": float(not closing[f]) for f in WRAP_FINGERS})
+        self.end_phase()
+
+
+def _matrix(orn) -> list:
+    import pybullet as p
+    return np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+
+
+def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig | None = None,
+              record_series: bool = False, gui: bool = False, on_tick=None) -> TrialResult:
+    """Run one trial in its own PyBullet client and return its result.
+
+    A physics failure or a lost object never raises: the result's status says what happened. Bad arguments
+    (unknown object or condition, invalid settings) raise `WorkbenchError`s.
+
+    Args:
+        object_key: catalog key of the object.
+        condition: "stabilized" or "benchmark".
+        seed: seeds every random draw of the trial.
+        config: the trial's settings (defaults: `TrialConfig()`).
+        record_series: keep the time series (one row per control tick) in `result.series`.
+        gui: open PyBullet's own GUI window (needs a display).
+        on_tick: called as on_tick(trial, row) at every control tick (for live viewers); row is a dict.
+    """
+    config = config or TrialConfig()
+    wall0 = time.perf_counter()
+    trial = _Trial(object_key, condition, seed, config, record_series, gui=gui, on_tick=on_tick)
+    status, message = "ok", ""
+    try:
+        trial.run()
+    except TrialFailed as exc:
+        status, message = exc.status, str(exc)
+        trial.end_phase()
+    finally:
+        world = trial.world
+        sim_time, step_time = world.time_s, world.step_wall_s
+        world.close()
+    placement = getattr(trial, "placement", None)
+    return TrialResult(
+        object_key=object_key, condition=condition, seed=int(seed), status=status, message=message,
+        features=dict(trial.features) if status == "ok" else {},
+        placement=placement.as_dict() if placement is not None else {},
+        phase_end_s=dict(trial.phase_end), wall_time_s=time.perf_counter() - wall0, sim_time_s=sim_time,
+        step_time_s=step_time, extras=dict(trial.extras),
+        series=pd.DataFrame(trial.rows) if record_series else None,
+    )
