@@ -28,6 +28,11 @@ LINK_MASS_KG = {0: 0.006, 1: 0.010, 2: 0.008, 3: 0.008}
 # The fingertip capsule runs from the distal joint axis to this distance along the finger (m); with its
 # hemispherical cap it ends 23 mm from the axis, covering the taxel 11 at 20.9 mm (fingertip_taxels.csv).
 FINGERTIP_SEGMENT_M = 0.0165
+# The sensorized pad starts 8 mm from the distal joint axis (the taxels lie at 10.3-20.9 mm): the fingertip's
+# collision is a 6.5 mm capsule from there to the tip, and the unsensorized base of the distal phalanx a thinner
+# 5.5 mm one, so that a flat object meets the pad (where the taxels are) and not the phalanx's base.
+FINGERTIP_PAD_START_M = 0.008
+FINGERTIP_BASE_RADIUS_M = 0.0055
 PALM_MASS_KG = 0.12
 # Palm box in the r_hand frame (m): spans the finger bases (index_0..little_0 at x = -0.053..-0.064) back to
 # the wrist (x = 0), palm surface at y = -0.002 (fingers flex towards -y), 65 mm wide in z.
@@ -74,6 +79,8 @@ def _link_xml(name: str, index: int, seg_end: tuple[float, float]) -> str:
     # Capsules are along z in URDF: pitch pi/2 turns z onto x, then yaw turns it towards the next joint.
     rpy = _vec(0.0, math.pi / 2.0, yaw) if abs(yaw) > 1e-9 else _vec(0.0, math.pi / 2.0, 0.0)
     # Rotating z onto the segment: R = Rz(yaw) Ry(pi/2); URDF rpy is extrinsic xyz = Rz(y) Ry(p) Rx(r).
+    if index == 3:
+        return _fingertip_xml(name, mass, radius, length)
     return f"""  <link name="{name}">
     <inertial>
       <origin xyz="{_vec(cx, cy, 0.0)}" rpy="0 0 {_f(yaw)}"/>
@@ -88,6 +95,41 @@ def _link_xml(name: str, index: int, seg_end: tuple[float, float]) -> str:
     <collision>
       <origin xyz="{_vec(cx, cy, 0.0)}" rpy="{rpy}"/>
       <geometry><capsule radius="{_f(radius)}" length="{_f(length)}"/></geometry>
+    </collision>
+  </link>
+"""
+
+
+def _capsule_x(x0: float, x1: float, radius: float) -> str:
+    """A capsule along local x from x0 to x1 (segment ends), as a URDF origin + geometry pair."""
+    return (f'<origin xyz="{_vec((x0 + x1) / 2.0, 0.0, 0.0)}" rpy="0 {_f(math.pi / 2.0)} 0"/>\n'
+            f'      <geometry><capsule radius="{_f(radius)}" length="{_f(x1 - x0)}"/></geometry>')
+
+
+def _fingertip_xml(name: str, mass: float, radius: float, length: float) -> str:
+    """The distal phalanx with the fingertip: a thin unsensorized base and the sensorized pad capsule."""
+    ixx, iyy, izz = _capsule_inertia(mass, radius, length + 2 * radius)
+    base = _capsule_x(0.0, FINGERTIP_PAD_START_M, FINGERTIP_BASE_RADIUS_M)
+    pad = _capsule_x(FINGERTIP_PAD_START_M, length, radius)
+    return f"""  <link name="{name}">
+    <inertial>
+      <origin xyz="{_vec(length / 2.0, 0.0, 0.0)}" rpy="0 0 0"/>
+      <mass value="{_f(mass)}"/>
+      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>
+    </inertial>
+    <visual>
+      {base}
+      <material name="phalanx"><color rgba="{COLOURS['phalanx']}"/></material>
+    </visual>
+    <visual>
+      {pad}
+      <material name="fingertip"><color rgba="{COLOURS['fingertip']}"/></material>
+    </visual>
+    <collision>
+      {base}
+    </collision>
+    <collision>
+      {pad}
     </collision>
   </link>
 """

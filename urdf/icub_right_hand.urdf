@@ -93,13 +93,22 @@
       <inertia ixx="1.69e-07" ixy="0" ixz="0" iyy="6.64667e-07" iyz="0" izz="6.64667e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+      <material name="phalanx"><color rgba="0.75 0.76 0.80 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
       <material name="fingertip"><color rgba="0.25 0.27 0.30 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
     </collision>
   </link>
   <joint name="r_hand_thumb_3_joint" type="revolute">
@@ -185,13 +194,22 @@
       <inertia ixx="1.69e-07" ixy="0" ixz="0" iyy="6.64667e-07" iyz="0" izz="6.64667e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+      <material name="phalanx"><color rgba="0.75 0.76 0.80 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
       <material name="fingertip"><color rgba="0.25 0.27 0.30 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
     </collision>
   </link>
   <joint name="r_hand_index_3_joint" type="revolute">
@@ -277,13 +295,22 @@
       <inertia ixx="1.69e-07" ixy="0" ixz="0" iyy="6.64667e-07" iyz="0" izz="6.64667e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+      <material name="phalanx"><color rgba="0.75 0.76 0.80 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
       <material name="fingertip"><color rgba="0.25 0.27 0.30 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
     </collision>
   </link>
   <joint name="r_hand_middle_3_joint" type="revolute">
@@ -369,13 +396,22 @@
       <inertia ixx="1.69e-07" ixy="0" ixz="0" iyy="6.64667e-07" iyz="0" izz="6.64667e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+      <material name="phalanx"><color rgba="0.75 0.76 0.80 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
       <material name="fingertip"><color rgba="0.25 0.27 0.30 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
     </collision>
   </link>
   <joint name="r_hand_ring_3_joint" type="revolute">
@@ -461,13 +497,22 @@
       <inertia ixx="1.69e-07" ixy="0" ixz="0" iyy="6.64667e-07" iyz="0" izz="6.64667e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+      <material name="phalanx"><color rgba="0.75 0.76 0.80 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
       <material name="fingertip"><color rgba="0.25 0.27 0.30 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.00825 0 0" rpy="0 1.5708 0"/>
-      <geometry><capsule radius="0.0065" length="0.0165"/></geometry>
+      <origin xyz="0.004 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0055" length="0.008"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.01225 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.0065" length="0.0085"/></geometry>
     </collision>
   </link>
   <joint name="r_hand_little_3_joint" type="revolute">

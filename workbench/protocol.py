@@ -158,7 +158,7 @@ class _Trial:
     """The state of one running trial; `run_trial` is the public entry point."""
 
     def __init__(self, object_key: str, condition: str, seed: int, config: TrialConfig, record_series: bool,
-                 gui: bool = False, on_tick=None):
+                 gui: bool = False, on_tick=None, targets=None, stop_after: str | None = None):
         if condition not in CONDITIONS:
             raise ConfigError(f"unknown condition {condition!r}; expected one of {', '.join(CONDITIONS)}")
         self.spec = load_catalog()[object_key]
@@ -178,7 +178,12 @@ class _Trial:
         self.dt_ctrl = self.substeps * dt
         self.force_ctl = {f: ForceController(config.force) for f in PINCH_FINGERS}
         self.grip_ctl = GripController(config.grip)
-        self.model = StableGraspModel.load(config.stable_grasp_model) if condition == "stabilized" else None
+        # targets=(alpha_ref_rad, {motor: rad}) overrides both conditions (demonstrations); stop_after ends the
+        # protocol after that phase.
+        self.targets = targets
+        self.stop_after = stop_after
+        self.model = (StableGraspModel.load(config.stable_grasp_model)
+                      if condition == "stabilized" and targets is None else None)
         self.phase = "open"
         self.phase_end: dict[str, float] = {}
         self.features: dict[str, float] = {}
@@ -388,7 +393,9 @@ class _Trial:
         alpha_contact, d_contact = s["alpha"], s["d"]
         theta_np_contact = {m: hand.motor_positions()[m] for m in OUTPUT_MOTORS}
         self.extras.update({"alpha_contact_rad": alpha_contact, "d_contact_m": d_contact})
-        if self.model is not None:
+        if self.targets is not None:
+            alpha_target, theta_target = self.targets
+        elif self.model is not None:
             pred = self.model.predict(d_contact)
             alpha_target, theta_target = pred.alpha_ref_rad, pred.theta_np_rad
         else:
@@ -418,7 +425,11 @@ class _Trial:
         self.features.update(zip(THETA_GRASP_INIT, self.encoders(GRASP_CHANNELS)))
         self.extras.update({"alpha_stabilized_rad": s["alpha"], "d_stabilized_m": s["d"],
                             "alpha_target_rad": alpha_target})
+        self.extras.update({f"{m}_target_rad": float(v) for m, v in theta_target.items()})
+        self.alpha_target = alpha_target
         self.end_phase()
+        if self.stop_after == "stabilize":
+            return
         # 5. squeeze
         self.phase = "squeeze"
         t0 = w.time_s

@@ -21,9 +21,11 @@ Response model (per contact c on the fingertip link, per taxel i):
 4. Sum over contacts, optional seeded Gaussian noise, round to whole counts, saturate at 0..255 (raw iCub range).
 
 Force estimate (paper, Section II-A): f = || sum_i s_i n_i || / K_cal (N). K_cal (counts per newton) is computed
-once from this same model by `calibrate()`: the mean of ||sum_i s_i n_i|| over unit normal pushes of a hard object
-at the pad taxels 0, 1, 2, 5, 6, 7 -- the region a pinch touches -- so the estimate of a pure normal push is
-unbiased there; elsewhere on the fingertip and near saturation it deviates, as the real sensor does.
+once from this same model by `calibration_counts_per_n()`: the mean of ||sum_i s_i n_i|| over 1 N normal pushes of
+a hard object on a 3 x 3 grid covering the pad where a pinch touches (x = -10.3, -12.2, -14.1 mm, i.e. the taxel
+rows 0-2, between them, and 5-7; +-30 deg around the pad normal), so the estimate of a pure normal push is unbiased
+on average over the pad: within -13/+11 % anywhere on it (tests/test_tactile.py), and far from the pad and
+near saturation it deviates further, as the real sensor does.
 """
 
 from __future__ import annotations
@@ -73,20 +75,22 @@ class TactileConfig:
 
     Attributes:
         gain_counts_per_n: taxel gain G (counts per newton of normal force concentrated on the electrode).
-            Chosen so that the stabilizer's squeeze (about 5 N) loads the pad taxels at
-            100-200 counts for a hard object, and a 10 N push saturates the central taxel, as on the real sensor.
+            Chosen so that the stabilizer's squeeze (6 N) loads the pad taxels at up to about 170
+            counts for a hard object and a 9 N push saturates the taxel under it, as on the real sensor.
         electrode_area_m2: area A_e over which one taxel integrates pressure (m^2): the FTx2 electrodes are about
             3.5 mm across.
-        cover_spread_m: sigma_cover, the spread of a point load by the silicone cover (m).
+        cover_spread_m: sigma_cover, the spread of a point load by the ~2 mm silicone and dielectric cover (m).
+            2.5 mm keeps the force estimate of a 2 N push within -13/+11 % anywhere on the pad (1.8 mm: -16/+29 %,
+            the 4 mm taxel pitch shows through).
         fingertip_radius_m: R_tip in the patch-radius law (m), the outer radius of the fingertip.
         max_patch_radius_m: largest contact patch radius (m): the fingertip's whole pad.
         noise_counts: standard deviation of additive sensor noise (counts); 0 disables it.
         contact_force_floor_n: contacts carrying less normal force than this are ignored (N).
     """
 
-    gain_counts_per_n: float = 80.0
+    gain_counts_per_n: float = 150.0
     electrode_area_m2: float = 1.0e-5
-    cover_spread_m: float = 0.0018
+    cover_spread_m: float = 0.0025
     fingertip_radius_m: float = 0.0065
     max_patch_radius_m: float = 0.008
     noise_counts: float = 0.0
@@ -157,13 +161,15 @@ def force_vector_counts(counts: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def calibration_counts_per_n(config: TactileConfig) -> float:
-    """K_cal: mean ||sum_i s_i n_i|| of a 1 N normal push of a hard object on the pad taxels (counts / N)."""
+    """K_cal: mean ||sum_i s_i n_i|| of a 1 N normal push of a hard object over the pad (counts / N)."""
     values = []
     depth = 1.0 / 8000.0  # 1 N on the 8 kN/m cover
-    for i in PAD_TAXELS:
-        point = TAXEL_POSITIONS_M[i] + 0.002 * TAXEL_NORMALS[i]
-        s = taxel_responses(point[None], -TAXEL_NORMALS[i][None], np.array([1.0]), np.array([depth]), config)
-        values.append(np.linalg.norm(force_vector_counts(s)))
+    for x in (-0.0103, -0.0122, -0.0141):
+        for angle in np.radians([-30.0, 0.0, 30.0]):
+            normal = np.array([0.0, np.cos(angle), np.sin(angle)])
+            point = np.array([x, 0.0, 0.0]) + (SENSOR_RADIUS_M + 0.002) * normal
+            s = taxel_responses(point[None], -normal[None], np.array([1.0]), np.array([depth]), config)
+            values.append(np.linalg.norm(force_vector_counts(s)))
     return float(np.mean(values))
 
 
