@@ -1,0 +1,274 @@
+"""The recognition experiments on synthetic trials: tables, comparison, confusions, curve, validation, CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.stats
+
+from workbench import cli
+from workbench.errors import ConfigError, DatasetError
+from workbench.experiments import (
+    CrossValidationResult,
+    compare,
+    evaluate,
+    load_dataset,
+    validate_dataset,
+)
+from workbench.features import FEATURE_COLUMNS, FEATURE_SETS
+from workbench.plots import BARS_NAME, CURVE_NAME, confusion_name
+
+OBJECTS = ("apple", "orange", "tennis_ball", "tea_box", "sponge", "soccer_ball")
+YCB = {"apple", "orange", "tennis_ball", "tea_box"}
+NOISE = {"stabilized": 0.4, "benchmark": 2.5}  # feature std around each object's mean
+
+
+def make_trials(
+    *, n_trials: int = 20, seed: int = 0, failures: dict[tuple[str, str], list[str]] | None = None
+) -> pd.DataFrame:
+    """Synthetic trials: each object a random mean, the benchmark noisier; failed trials appended (NaN)."""
+    rng = np.random.default_rng(seed)
+    centres = rng.normal(scale=1.0, size=(len(OBJECTS), len(FEATURE_COLUMNS)))
+    frames = []
+    for condition, noise in NOISE.items():
+        for k, obj in enumerate(OBJECTS):
+            features = centres[k] + noise * rng.normal(size=(n_trials, len(FEATURE_COLUMNS)))
+            statuses = ["ok"] * n_trials + list((failures or {}).get((condition, obj), []))
+            features = np.vstack([features, np.full((len(statuses) - n_trials, len(FEATURE_COLUMNS)), np.nan)])
+            frame = pd.DataFrame(features, columns=list(FEATURE_COLUMNS))
+            frame.insert(0, "object", obj)
+            frame.insert(1, "source", "ycb" if obj in YCB else "extra")
+            frame.insert(2, "condition", condition)
+            frame.insert(3, "trial", np.arange(len(statuses)))
+            frame.insert(4, "seed", rng.integers(0, 2**31, size=len(statuses)))
+            frame.insert(5, "status", statuses)
+            frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+FAILURES = {("benchmark", "apple"): ["dropped", "dropped"], ("stabilized", "sponge"): ["no_contact"]}
+
+
+@pytest.fixture(scope="module")
+def dataset() -> pd.DataFrame:
+    return make_trials(failures=FAILURES)
+
+
+@pytest.fixture(scope="module")
+def report(dataset):
+    return evaluate(dataset, seed=0, curve_repeats=2)
+
+
+def test_tables_have_every_condition_and_feature_set_with_four_folds(report):
+    d = report.to_dict()
+    for key in ("stabilized", "benchmark", "ycb_only", "comparison", "curve", "confusions", "excluded", "timings"):
+        assert key in d
+    for condition in ("stabilized", "benchmark"):
+        assert list(d[condition]) == list(FEATURE_SETS)
+        for name, entry in d[condition].items():
+            assert len(entry["folds"]) == 4
+            assert all(0.0 <= a <= 1.0 for a in entry["folds"])
+            assert entry["mean"] == pytest.approx(np.mean(entry["folds"]))
+            assert entry["std"] == pytest.approx(np.std(entry["folds"], ddof=1))
+            assert entry["n_trials"] == 120 and entry["n_objects"] == 6
+        assert list(d["ycb_only"][condition]) == list(FEATURE_SETS)
+        assert d["ycb_only"][condition]["all"]["n_objects"] == 4
+    assert report.table_ii["stabilized"]["all"].labels == ("apple", "orange", "tea_box", "tennis_ball")
+
+
+def test_each_fold_tests_five_trials_of_every_object(report):
+    r = report.table_i["stabilized"]["tau"]
+    assert r.labels == tuple(sorted(OBJECTS))
+    for c in range(len(OBJECTS)):
+        assert np.bincount(r.fold[r.y_true == c], minlength=4).tolist() == [5, 5, 5, 5]
+
+
+def test_better_separated_condition_wins_significantly(report):
+    c = report.comparison["all"]
+    assert c.stabilized[0] > 0.95 and c.benchmark[0] < c.stabilized[0]
+    assert c.fisher_p < 0.05
+    d = report.to_dict()["comparison"]
+    assert set(d) == set(FEATURE_SETS)
+    assert d["all"]["trials"] == {"stabilized": 120, "benchmark": 120}
+    assert d["all"]["difference"] == pytest.approx(c.stabilized[0] - c.benchmark[0])
+    # the pooled count is the fold counts summed
+    assert d["all"]["correct"]["benchmark"] == round(sum(report.to_dict()["benchmark"]["all"]["folds"]) * 30)
+
+
+def test_fisher_p_value_matches_the_hypergeometric_sum():
+    def result(correct: int, n: int) -> CrossValidationResult:
+        y = np.arange(n) % 2
+        pred = np.where(np.arange(n) < correct, y, 1 - y)
+        fold = np.arange(n) % 4
+        return CrossValidationResult("c", "all", ("a", "b"), y, pred, fold, np.ones(4), np.ones(4))
+
+    c = compare(result(20, 20), result(12, 20))
+    # two-sided Fisher: sum of the tables no more probable than the observed one, margins fixed
+    dist = scipy.stats.hypergeom(40, 32, 20)  # population, correct trials, stabilized trials
+    observed = dist.pmf(20)
+    expected = sum(dist.pmf(k) for k in range(12, 21) if dist.pmf(k) <= observed * (1 + 1e-7))
+    assert c.fisher_p == pytest.approx(expected)
+    assert c.correct == {"stabilized": 20, "benchmark": 12}
+
+
+def test_confusion_matrices_sum_the_folds(report, dataset):
+    d = report.to_dict()["confusions"]
+    for condition in ("stabilized", "benchmark"):
+        for name in FEATURE_SETS:
+            entry = d[condition][name]
+            matrix = np.array(entry["matrix"])
+            assert entry["labels"] == list(OBJECTS)  # dataset order
+            assert matrix.sum() == 120 and matrix.sum(axis=1).tolist() == [20] * 6
+            assert np.trace(matrix) / 120 == pytest.approx(np.mean(report.to_dict()[condition][name]["folds"]))
+            sym = matrix + matrix.T
+            for pair in entry["top_pairs"]:
+                a, b = (OBJECTS.index(o) for o in pair["objects"])
+                assert pair["count"] == sym[a, b] > 0
+            counts = [p["count"] for p in entry["top_pairs"]]
+            assert counts == sorted(counts, reverse=True)
+
+
+def test_top_pairs_are_symmetric_counts():
+    y_true = np.array([0, 0, 0, 1, 1, 2, 2, 2])
+    y_pred = np.array([1, 1, 0, 0, 1, 0, 2, 1])
+    r = CrossValidationResult("c", "all", ("x", "y", "z"), y_true, y_pred, np.arange(8) % 4, np.ones(4), np.ones(4))
+    assert r.top_pairs(5) == [
+        {"objects": ["x", "y"], "count": 3},
+        {"objects": ["x", "z"], "count": 1},
+        {"objects": ["y", "z"], "count": 1},
+    ]
+
+
+def test_failed_trials_are_excluded_and_counted(report):
+    excluded = report.to_dict()["excluded"]
+    assert excluded["rows"] == {"stabilized": {"sponge": {"no_contact": 1}}, "benchmark": {"apple": {"dropped": 2}}}
+    assert excluded["n_rows"] == {"stabilized": 1, "benchmark": 2}
+    assert excluded["objects"] == {"stabilized": {}, "benchmark": {}}
+    assert "no_contact 1" in report.to_text()
+
+
+def test_object_with_too_few_ok_trials_is_left_out_of_its_condition_with_a_warning():
+    df = make_trials(n_trials=8)
+    drop = (df["condition"] == "benchmark") & (df["object"] == "sponge") & (df["trial"] >= 3)
+    df.loc[drop, "status"] = "timeout"
+    df.loc[drop, list(FEATURE_COLUMNS)] = np.nan
+    r = evaluate(df, curve_repeats=1, feature_sets=["all"])
+    assert r.table_i["benchmark"]["all"].labels == tuple(sorted(o for o in OBJECTS if o != "sponge"))
+    assert len(r.table_i["stabilized"]["all"].labels) == 6
+    assert r.to_dict()["excluded"]["objects"]["benchmark"] == {"sponge": 3}
+    assert any("sponge (3 ok)" in w for w in r.warnings)
+    # 8 ok trials: 5 test + at most 3 training trials per object on the curve
+    assert r.curve["stabilized"].n_train == (3,)
+    assert any("curve points" in w for w in r.warnings)
+
+
+def test_curve_spans_three_to_fifteen_training_trials(report):
+    for condition in ("stabilized", "benchmark"):
+        c = report.to_dict()["curve"][condition]
+        assert c["n_train"] == list(range(3, 16))
+        assert np.array(c["accuracies"]).shape == (2, 13)
+        assert all(0.0 <= m <= 1.0 for m in c["mean"])
+        assert c["n_test_per_object"] == 5
+    assert report.curve["stabilized"].mean[-1] > report.curve["benchmark"].mean[-1]
+    assert report.curve["benchmark"].mean[-1] > report.curve["benchmark"].mean[0]
+
+
+def test_text_shows_the_paper_beside_ours(report):
+    text = report.to_text()
+    assert "Table I" in text and "Table II" in text
+    assert "80.5 +-  2.0" in text and "69.9 +-  1.4" in text and "97.6 +-  0.5" in text
+    assert "Fisher" in text and "training trials per object" in text
+
+
+def test_same_seed_same_report_whatever_the_row_order():
+    df = make_trials(seed=3)
+    kwargs = dict(seed=5, curve_repeats=1, feature_sets=["theta_grasp"])
+    a, b = evaluate(df, **kwargs).to_dict(), evaluate(df, **kwargs).to_dict()
+    shuffled = evaluate(df.sample(frac=1.0, random_state=1), **kwargs).to_dict()
+    other_seed = evaluate(df, **{**kwargs, "seed": 6}).to_dict()
+    for d in (a, b, shuffled, other_seed):
+        d.pop("timings")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    # the row order only changes the presentation order of the confusion matrices
+    for key in ("stabilized", "benchmark", "ycb_only", "comparison", "curve", "excluded"):
+        assert shuffled[key] == a[key]
+    conf_a, conf_s = a["confusions"]["benchmark"]["theta_grasp"], shuffled["confusions"]["benchmark"]["theta_grasp"]
+    perm = [conf_s["labels"].index(o) for o in conf_a["labels"]]
+    np.testing.assert_array_equal(np.array(conf_s["matrix"])[np.ix_(perm, perm)], conf_a["matrix"])
+    assert other_seed["benchmark"]["theta_grasp"]["folds"] != a["benchmark"]["theta_grasp"]["folds"]
+
+
+def test_nan_features_in_ok_rows_raise_naming_columns_and_rows(dataset):
+    df = dataset.copy()
+    df.loc[[0, 1, 2], "tau_thumb_03_counts"] = np.nan
+    df.loc[5, "wrap_ring_2_deg"] = np.inf
+    with pytest.raises(DatasetError, match=r"4 ok row.*wrap_ring_2_deg \(1 rows\).*tau_thumb_03_counts \(3 rows\)"):
+        validate_dataset(df)
+
+
+def test_missing_columns_and_wrong_dtypes_raise_naming_them(dataset):
+    with pytest.raises(DatasetError, match=r"missing 2 required column.*source, grasp_fin_middle_2_deg"):
+        evaluate(dataset.drop(columns=["source", "grasp_fin_middle_2_deg"]))
+    df = dataset.copy()
+    df["trial"] = df["trial"].astype(float)
+    df["tau_middle_00_counts"] = df["tau_middle_00_counts"].astype(str)
+    with pytest.raises(DatasetError, match=r"trial \(float64, expected integers\).*tau_middle_00_counts"):
+        validate_dataset(df)
+    df = dataset.copy()
+    df.loc[3, "condition"] = "stabilised"
+    with pytest.raises(DatasetError, match=r"condition.*1 row.*'stabilised'.*stabilized, benchmark"):
+        validate_dataset(df)
+    with pytest.raises(DatasetError, match="one row per trial"):
+        validate_dataset(pd.concat([dataset, dataset.iloc[:2]]))
+
+
+def test_bad_settings_raise_config_error(dataset):
+    with pytest.raises(ConfigError, match="feature_sets"):
+        evaluate(dataset, feature_sets=["touch"])
+    with pytest.raises(ConfigError, match="seed"):
+        evaluate(dataset, seed=-1)
+
+
+def test_load_dataset_reads_parquet_and_csv_and_rejects_other_paths(tmp_path, dataset):
+    dataset.to_parquet(tmp_path / "d.parquet")
+    dataset.to_csv(tmp_path / "d.csv", index=False)
+    pd.testing.assert_frame_equal(load_dataset(tmp_path / "d.parquet"), dataset)
+    csv = load_dataset(tmp_path / "d.csv")
+    assert csv.shape == dataset.shape and csv["status"].tolist() == dataset["status"].tolist()
+    with pytest.raises(DatasetError, match="does not exist"):
+        load_dataset(tmp_path / "nothing.parquet")
+    (tmp_path / "d.txt").write_text("x")
+    with pytest.raises(DatasetError, match=r"suffix '.txt'; expected .parquet, .pq or .csv"):
+        load_dataset(tmp_path / "d.txt")
+    (tmp_path / "broken.parquet").write_bytes(b"not parquet at all")
+    with pytest.raises(DatasetError, match="cannot read"):
+        load_dataset(tmp_path / "broken.parquet")
+
+
+def test_cli_writes_json_and_plots(tmp_path, dataset, capsys):
+    path = tmp_path / "trials.parquet"
+    dataset.to_parquet(path)
+    out, report_path = tmp_path / "plots", tmp_path / "report" / "eval.json"
+    argv = ["evaluate", str(path), "--json", str(report_path), "--out", str(out), "--curve-repeats", "1",
+            "--feature-sets", "theta_grasp_init,all"]
+    assert cli.main(argv) == 0
+    assert "Table I" in capsys.readouterr().out
+    data = json.loads(report_path.read_text())
+    assert set(data["stabilized"]) == {"theta_grasp_init", "all"}
+    assert data["comparison"]["all"]["fisher_exact_p"] < 0.05
+    expected = [BARS_NAME, CURVE_NAME, confusion_name("stabilized", "theta_grasp_init"),
+                confusion_name("stabilized", "all"), confusion_name("benchmark", "all")]
+    for name in expected:
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    assert sorted(p.name for p in out.iterdir()) == sorted(expected)
+    assert not [p for p in report_path.parent.iterdir() if p.name != "eval.json"]  # no temporary left
+
+
+def test_cli_reports_a_bad_dataset_in_one_line(tmp_path, capsys):
+    assert cli.main(["evaluate", str(tmp_path / "missing.parquet")]) == 2
+    err = capsys.readouterr().err
+    assert "does not exist" in err and "Traceback" not in err

@@ -1,0 +1,71 @@
+"""The whole paper in one command: collect both conditions on the 30 objects, evaluate, compare with the paper.
+
+    workbench reproduce [--out DIR] [--trials 20] [--quick] [--workers N] [--seed S]
+
+Writes into DIR (default `data/reproduce/`, or `data/reproduce-quick/` with --quick): `dataset.parquet` (and its
+resumable parts directory: an interrupted reproduce resumes where it stopped), `report.json`, the plots, and
+prints Tables I and II beside the paper's numbers, the stabilized-versus-benchmark comparison and the curve.
+`--quick` runs a small version (10 objects of every kind, 8 trials, curve with 3 repeats) in a few minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from workbench import paths
+from workbench.errors import ConfigError
+from workbench.results import CONDITIONS
+
+#: --quick: hard and soft, YCB and extra, large and small.
+QUICK_OBJECTS = ("tomato_soup_can", "pudding_box", "apple", "orange", "plum", "tennis_ball", "golf_ball",
+                 "foam_brick", "stress_ball", "plush_toy")
+
+
+def reproduce(*, out: Path, trials: int = 20, quick: bool = False, workers: int | None = None, seed: int = 0,
+              progress: bool = True) -> dict:
+    """Collect, evaluate, write the report and plots; returns the report as a dict (with timings)."""
+    from workbench.dataset import collect
+    from workbench.experiments import evaluate, write_json
+    from workbench.plots import write_plots
+
+    if trials < 4:
+        raise ConfigError(f"--trials {trials}: 4-fold cross-validation needs at least 4 trials per object")
+    objects = ",".join(QUICK_OBJECTS) if quick else "all"
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    df = collect(objects=objects, trials=trials, conditions=list(CONDITIONS), out=out / "dataset.parquet",
+                 workers=workers, seed=seed, progress=progress)
+    t_collect = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    report = evaluate(df, seed=seed, curve_repeats=3 if quick else 10, n_jobs=workers or 1)
+    t_eval = time.perf_counter() - t1
+    data = report.to_dict()
+    data["reproduce"] = {"trials": trials, "quick": quick, "objects": objects, "n_rows": int(len(df)),
+                         "collection_s": t_collect, "evaluation_s": t_eval}
+    write_json(data, out / "report.json")
+    write_plots(data, out)
+    print(report.to_text())
+    print(f"\ncollection {t_collect:.0f} s ({len(df)} trials), evaluation {t_eval:.0f} s; "
+          f"outputs in {out}")
+    return data
+
+
+def configure_reproduce(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output directory (default data/reproduce, or data/reproduce-quick with --quick)")
+    parser.add_argument("--trials", type=int, default=None, help="trials per object and condition (default 20; "
+                                                                 "8 with --quick)")
+    parser.add_argument("--quick", action="store_true", help="a small, fast version (10 objects)")
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    trials = args.trials if args.trials is not None else (8 if args.quick else 20)
+    out = args.out or (paths.DATA_DIR / ("reproduce-quick" if args.quick else "reproduce"))
+    reproduce(out=out, trials=trials, quick=args.quick, workers=args.workers, seed=args.seed,
+              progress=not args.no_progress)
+    return 0
