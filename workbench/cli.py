@@ -1,6 +1,7 @@
 """The `workbench` command line: one subcommand per job, each implemented in the module it belongs to.
 
-A command module provides `configure_<name>(parser)` and `run_<name>(args) -> int`. Modules are imported
+A command module provides `configure_<name>(parser)` and `run_<name>(args) -> int` (or
+`run_<name>_command`, where `run_<name>` is already the module's Python API, as `protocol.run_trial`). Modules are imported
 only for the command that runs, so `workbench objects` does not pay for PyBullet or scikit-learn.
 User errors (`WorkbenchError`) print one line and exit with status 2; no traceback.
 """
@@ -52,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     getattr(module, f"configure_{name}")(parser)
     args = parser.parse_args(rest)
     try:
-        return int(getattr(module, f"run_{name}")(args) or 0)
+        runner = getattr(module, f"run_{name}_command", None) or getattr(module, f"run_{name}")
+        return int(runner(args) or 0)
     except WorkbenchError as exc:
         print(f"workbench {name}: error: {exc}", file=sys.stderr)
         return 2

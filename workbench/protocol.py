@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
+import os
 import time
 from dataclasses import asdict, dataclass, field, replace
 
@@ -45,6 +45,7 @@ OPEN_POSE: dict[str, float] = {
 #: A point on the fingertip pad (taxel frame, m): between taxels 1 and 6, on the cover's surface.
 PAD_POINT_TAXEL_M = np.array([-0.0122, 0.0065, 0.0])
 PINCH_FINGERS = ("thumb", "middle")
+FINGERTIP_ORDER = ("thumb", "index", "middle", "ring", "little")
 WRAP_FINGERS = ("index", "ring", "little")
 
 
@@ -53,8 +54,8 @@ class ProtocolConfig:
     """Timings, grip strengths and thresholds of the exploratory protocol.
 
     The iCub code uses stabilize 4 s, squeeze 4 s, proximal closure 3 s and distal closure 4 s; the simulated
-    hand settles faster (force loop: 0.2 s, object position: about 1 s), so the phases are shorter, except the
-    paper's 3 s wait while squeezing.
+    hand settles faster (force loop: about 0.2 s, object position: about 1 s), so the phases are shorter (a
+    trial is 6.2 s simulated), except the paper's 3 s wait while squeezing.
 
     Attributes:
         control_period_s: controller period (s).
@@ -91,13 +92,13 @@ class ProtocolConfig:
     operator_grip_n: float = 3.0
     release_after_s: float = 0.4
     grip_ramp_s: float = 0.3
-    stabilize_s: float = 2.0
+    stabilize_s: float = 1.5
     reference_move_s: float = 1.0
-    squeeze_ramp_s: float = 0.5
+    squeeze_ramp_s: float = 0.3
     squeeze_wait_s: float = 3.0
-    wrap_s: float = 1.5
-    wrap_duty: float = 0.12
-    wrap_speed_rad_s: float = 2.0
+    wrap_s: float = 1.0
+    wrap_duty: float = 0.2
+    wrap_speed_rad_s: float = 3.0
     wrap_touch_n: float = 0.05
     drop_distance_m: float = 0.04
     unstable_speed_m_s: float = 0.05
@@ -166,7 +167,11 @@ class _Trial:
         self.seed = int(seed)
         self.cfg = config
         self.pc = config.protocol
-        self.rng = np.random.default_rng(self.seed)
+        # One seed, independent streams: the operator's placement, and each fingertip's sensor noise (so that
+        # reading more fingertips for a viewer never changes the draws of the others).
+        placement_seq, *noise_seqs = np.random.SeedSequence(self.seed).spawn(6)
+        self.rng = np.random.default_rng(placement_seq)
+        self.noise_rng = {f: np.random.default_rng(s) for f, s in zip(FINGERTIP_ORDER, noise_seqs)}
         self.record = record_series
         self.on_tick = on_tick
         self.rows: list[dict] = []
@@ -200,7 +205,9 @@ class _Trial:
         """Read taxels of every fingertip, force estimates, contact points, alpha_o and d."""
         w, obj = self.world, self.world.object_body
         w.update_softness()
-        taxels = {f: w.fingertips[f].read(obj, self.rng) for f in w.fingertips}
+        # the controllers need thumb and middle; the others only for a recorded or watched trial
+        fingers = w.fingertips if (self.record or self.on_tick is not None) else PINCH_FINGERS
+        taxels = {f: w.fingertips[f].read(obj, self.noise_rng[f]) for f in fingers}
         force = {f: float(tactile.force_estimate_n(taxels[f], self.tcfg)) for f in taxels}
         contact = {f: self._contact_point(f, taxels[f]) for f in PINCH_FINGERS}
         a = self.hand.link_position("r_hand_thumb_1")
@@ -217,16 +224,24 @@ class _Trial:
         local = (counts @ tactile.TAXEL_POSITIONS_M) / total if total > 0 else PAD_POINT_TAXEL_M
         return pos + rot @ (tactile.TAXEL_TO_LINK @ local)
 
-    def clear_of_hand(self, position: np.ndarray) -> np.ndarray:
-        """Move a presented object away from the palm until only the thumb and middle fingertips will reach it.
+    def clear_of_hand(self, position: np.ndarray, orientation_xyzw) -> tuple[np.ndarray, tuple]:
+        """Present the object so that only the thumb and middle fingertips will reach it.
 
         The operator holds the object between the fingertips, not against the palm or the phalanges: with the
         thumb and middle closed to the object's width (a kinematic preview), every hand link other than the
-        two fingertips must clear the object, else it is moved out, perpendicular to the pinch axis, in 2 mm
-        steps (up to 60 mm). Large objects (the 130 mm tea box) are so pinched near an edge, as a person would
-        hand them over. The hand is put back in its open pose afterwards.
+        two fingertips must clear the object. The operator tries the drawn orientation and the same turned by
+        +-90 deg about the pinch axis, moving the object out, perpendicular to the pinch axis (mostly down, away
+        from the palm), in 2 mm steps up to 40 mm, and takes the presentation that needs the smallest move: a tall
+        can is then held lying under the fingers, not through the palm, and large boxes are pinched near an edge,
+        as a person hands them over. (Upright with a longer move, pinched near its rim, was measured to hold the
+        tall cans less often: 0/3 against 3/3 for the water bottle.) The hand is put back in its open pose
+        afterwards.
+
+        Returns:
+            (position (3,), orientation xyzw) of the presentation.
         """
         import pybullet as p
+        from scipy.spatial.transform import Rotation
 
         hand, c, obj = self.hand, self.world.client, self.world.object_body
         thumb_pad, middle_pad = self.pad_points()
@@ -234,10 +249,9 @@ class _Trial:
         out = position - hand.link_position_base()
         out -= (out @ axis) * axis
         out /= np.linalg.norm(out)
-        # preview: close both proximal joints together until the pads are the object's width apart
         width = self.spec.grasp_width_m
         pose = dict(OPEN_POSE)
-        for _ in range(60):
+        for _ in range(60):  # preview: close both proximal joints until the pads are the object's width apart
             tp, mp = self.pad_points()
             if np.linalg.norm(mp - tp) <= width:
                 break
@@ -246,16 +260,23 @@ class _Trial:
             hand.reset(pose)
         tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
         others = [-1] + [j for j in hand.link_index.values() if j not in tips]
-        orn = self.placement.orientation_xyzw
-        pos = position
-        for k in range(31):
-            pos = position + 0.002 * k * out
-            self.world.set_object_kinematic(pos.tolist(), orn)
-            p.performCollisionDetection(physicsClientId=c)
-            if not any(p.getClosestPoints(obj, hand.body, 0.001, linkIndexB=j, physicsClientId=c) for j in others):
-                break
+        best = None
+        for turn in (0.0, np.pi / 2, -np.pi / 2):
+            orn = tuple((Rotation.from_rotvec(turn * axis) * Rotation.from_quat(orientation_xyzw)).as_quat())
+            for k in range(21):
+                if best is not None and k >= best[0]:
+                    break
+                pos = position + 0.002 * k * out
+                self.world.set_object_kinematic(pos.tolist(), orn)
+                p.performCollisionDetection(physicsClientId=c)
+                if not any(p.getClosestPoints(obj, hand.body, 0.001, linkIndexB=j, physicsClientId=c)
+                           for j in others):
+                    best = (k, pos, orn)
+                    break
         hand.reset(OPEN_POSE)
-        return pos
+        if best is None:
+            return position + 0.04 * out, tuple(orientation_xyzw)
+        return best[1], best[2]
 
     def pad_points(self) -> tuple[np.ndarray, np.ndarray]:
         out = []
@@ -358,7 +379,7 @@ class _Trial:
                                         grasp_width_m=self.spec.grasp_width_m, config=self.cfg.operator)
         w.add_object(self.spec, position_m=self.placement.position_m,
                      orientation_xyzw=self.placement.orientation_xyzw)
-        held = (self.clear_of_hand(np.array(self.placement.position_m)), self.placement.orientation_xyzw)
+        held = self.clear_of_hand(np.array(self.placement.position_m), self.placement.orientation_xyzw)
         w.hold_object(*held, max_force_n=self.spec.mass_kg * self.cfg.world.physics.gravity_m_s2
                       + pc.operator_grip_n)
         w.step(1)
@@ -520,3 +541,60 @@ def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig
         step_time_s=step_time, extras=dict(trial.extras),
         series=pd.DataFrame(trial.rows) if record_series else None,
     )
+
+
+def configure_trial(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--object", required=True, help="catalog key (see `workbench objects`)")
+    parser.add_argument("--condition", default="stabilized", help="stabilized or benchmark")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="print the result (status, features, timings) as JSON")
+    parser.add_argument("--save", default=None, help="write the time series to this .parquet or .csv file")
+    parser.add_argument("--gui", action="store_true", help="open PyBullet's own window (needs a display)")
+
+
+def _format_summary(r: TrialResult) -> str:
+    lines = [f"{r.object_key} ({r.condition}, seed {r.seed}): {r.status}" + (f" - {r.message}" if r.message else ""),
+             f"  {r.sim_time_s:.2f} s simulated in {r.wall_time_s:.2f} s wall "
+             f"({100 * (1 - r.step_time_s / max(r.wall_time_s, 1e-9)):.0f} % outside stepSimulation)",
+             "  phases end at: " + ", ".join(f"{k} {v:.2f} s" for k, v in r.phase_end_s.items())]
+    x = r.extras
+    if "alpha_contact_rad" in x:
+        lines.append(f"  alpha_o: {x['alpha_contact_rad']:.3f} rad at contact -> target "
+                     f"{x.get('alpha_target_rad', math.nan):.3f} -> {x.get('alpha_stabilized_rad', math.nan):.3f} "
+                     f"stabilized; d = {1000 * x['d_contact_m']:.1f} mm")
+    if r.ok:
+        f = r.feature_vector()
+        lines.append("  Theta_grasp_init (deg): " + " ".join(f"{v:.1f}" for v in f[0:6]))
+        lines.append("  Theta_grasp_fin  (deg): " + " ".join(f"{v:.1f}" for v in f[6:12]))
+        lines.append("  Theta_wrap       (deg): " + " ".join(f"{v:.1f}" for v in f[12:21]))
+        lines.append("  tau thumb   (counts): " + " ".join(f"{v:.0f}" for v in f[21:33]))
+        lines.append("  tau middle  (counts): " + " ".join(f"{v:.0f}" for v in f[33:45]))
+    return "\n".join(lines)
+
+
+def run_trial_command(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    save = Path(args.save) if args.save else None
+    if save is not None and save.suffix not in (".parquet", ".csv"):
+        raise ConfigError(f"--save {save}: expected a .parquet or .csv path")
+    result = run_trial(args.object, args.condition, args.seed, record_series=save is not None, gui=args.gui)
+    if save is not None:
+        from workbench.stable_grasp import write_text_atomic
+
+        save.parent.mkdir(parents=True, exist_ok=True)
+        if save.suffix == ".csv":
+            write_text_atomic(save, result.series.to_csv(index=False))
+        else:
+            tmp = save.with_name(f".{save.name}.tmp")
+            result.series.to_parquet(tmp, index=False)
+            os.replace(tmp, save)
+    if args.json:
+        print(json.dumps(result.summary(), indent=1))
+    else:
+        print(_format_summary(result))
+        if save is not None:
+            print(f"  time series ({len(result.series)} rows) written to {save}")
+    return 0 if result.ok else 1
+
+
