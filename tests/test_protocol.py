@@ -1,0 +1,96 @@
+"""One trial end to end, per condition; determinism; failures are never silently valid rows."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from workbench.cli import main
+from workbench.errors import ConfigError, UnknownObjectError
+from workbench.features import FEATURE_COLUMNS
+from workbench.protocol import ProtocolConfig, TrialConfig, run_trial
+from workbench.results import PHASES
+
+
+@pytest.fixture(scope="module")
+def stab_trial():
+    return run_trial("tennis_ball", "stabilized", 3, record_series=True)
+
+
+@pytest.fixture(scope="module")
+def bench_trial():
+    return run_trial("tennis_ball", "benchmark", 3, record_series=True)
+
+
+@pytest.mark.parametrize("name", ["stab_trial", "bench_trial"])
+def test_full_trial_gives_45_finite_features_in_phase_order(name, request):
+    r = request.getfixturevalue(name)
+    assert r.status == "ok", r.message
+    v = r.feature_vector()
+    assert v.shape == (45,) and np.all(np.isfinite(v))
+    assert list(r.phase_end_s) == list(PHASES)
+    ends = [r.phase_end_s[p] for p in PHASES]
+    assert ends == sorted(ends) and ends[-1] == pytest.approx(r.sim_time_s)
+    assert r.phase_end_s["squeeze"] - r.phase_end_s["stabilize"] >= 3.0  # the paper's 3 s wait
+    # taxels are counts, encoders degrees within the joints' range
+    assert all(0 <= r.features[c] <= 255 for c in FEATURE_COLUMNS if c.startswith("tau_"))
+    assert all(-25 <= r.features[c] <= 95 for c in FEATURE_COLUMNS if c.endswith("_deg"))
+    assert max(r.features[c] for c in FEATURE_COLUMNS if c.startswith("tau_thumb")) > 0
+    assert max(r.features[c] for c in FEATURE_COLUMNS if c.startswith("tau_middle")) > 0
+
+
+def test_series_is_sampled_at_the_control_period_and_tracks_the_grip(stab_trial):
+    s = stab_trial.series
+    dt = np.diff(s["t_s"].to_numpy())
+    np.testing.assert_allclose(dt, 0.02, atol=1e-9)
+    squeeze = s[s["phase"] == "squeeze"].tail(50)
+    # the grip strength holds its set-point through the squeeze (force loop settled)
+    assert squeeze["grip_n"].mean() == pytest.approx(squeeze["grip_ref_n"].mean(), rel=0.1)
+    assert set(s["phase"]) >= {"approach", "stabilize", "squeeze", "wrap"}
+
+
+def test_conditions_differ_only_in_the_stable_grasp_model(stab_trial, bench_trial):
+    # the same seed gives the same placement in both conditions
+    assert stab_trial.placement == bench_trial.placement
+    # benchmark: the reference is the contact-time object position
+    assert bench_trial.extras["alpha_target_rad"] == pytest.approx(bench_trial.extras["alpha_contact_rad"])
+    # stabilized: the GMM sets another target
+    assert stab_trial.extras["alpha_target_rad"] != pytest.approx(stab_trial.extras["alpha_contact_rad"], abs=1e-3)
+
+
+def test_same_seed_is_bit_identical_and_another_seed_differs(stab_trial):
+    again = run_trial("tennis_ball", "stabilized", 3, record_series=True)
+    np.testing.assert_array_equal(again.feature_vector(), stab_trial.feature_vector())
+    assert again.series.equals(stab_trial.series)
+    other = run_trial("tennis_ball", "stabilized", 4)
+    assert other.placement != stab_trial.placement
+
+
+def test_failed_trial_is_never_a_valid_row():
+    cfg = TrialConfig(protocol=ProtocolConfig(approach_timeout_s=0.05))
+    r = run_trial("golf_ball", "benchmark", 0, config=cfg)
+    assert r.status == "no_contact" and "no contact" in r.message
+    assert r.features == {}
+    row = r.to_row()
+    assert all(math.isnan(row[c]) for c in FEATURE_COLUMNS)
+
+
+def test_bad_arguments_raise_clear_errors():
+    with pytest.raises(UnknownObjectError, match="unknown object 'tenis_ball'; known: apple"):
+        run_trial("tenis_ball", "stabilized", 0)
+    with pytest.raises(ConfigError, match="unknown condition 'stabilised'"):
+        run_trial("tennis_ball", "stabilised", 0)
+    with pytest.raises(ConfigError, match="grip_init_n"):
+        ProtocolConfig(grip_init_n=-1.0)
+
+
+def test_trial_command_prints_json_and_fails_cleanly(capsys, tmp_path):
+    assert main(["trial", "--object", "plum", "--condition", "benchmark", "--seed", "1", "--json",
+                 "--save", str(tmp_path / "s.parquet")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "ok" and len(out["features"]) == 45
+    assert (tmp_path / "s.parquet").exists()
+    assert main(["trial", "--object", "nope"]) == 2
+    assert "unknown object 'nope'" in capsys.readouterr().err
+    assert main(["trial", "--object", "plum", "--save", str(tmp_path / "x.txt")]) == 2
