@@ -571,13 +571,24 @@ class CurveResult:
 
 
 def _learning_curve(
-    data: _ConditionData, *, settings: EvaluationSettings, notes: list[str]
+    data: _ConditionData, *, settings: EvaluationSettings, notes: list[str], objects: Sequence[str] | None = None
 ) -> CurveResult | None:
     """Repeated random splits: per object, `curve_test_trials` test trials and the first n of the rest train.
 
     Within one repeat the test trials are the same for every n and the training sets are nested, so the curve
-    shows the effect of n alone; repeats differ in their draws.
+    shows the effect of n alone; repeats differ in their draws. `objects` restricts the curve to those objects
+    (the ones with enough ok trials in every condition, so that the conditions' curves are comparable).
     """
+    if objects is not None:
+        keep = [data.objects.index(o) for o in objects if o in data.objects]
+        rows = np.flatnonzero(np.isin(data.y, keep))
+        remap = {old: new for new, old in enumerate(keep)}
+        data = _ConditionData(condition=data.condition, objects=tuple(data.objects[k] for k in keep),
+                              frame=data.frame.iloc[rows].reset_index(drop=True),
+                              y=np.array([remap[v] for v in data.y[rows]]))
+    if len(data.objects) < 2:
+        notes.append(f"{data.condition}: fewer than 2 objects for the curve")
+        return None
     fewest = int(np.bincount(data.y).min())
     n_values = tuple(n for n in settings.curve_train_trials if n + settings.curve_test_trials <= fewest)
     skipped = [n for n in settings.curve_train_trials if n not in n_values]
@@ -824,8 +835,17 @@ def evaluate(
 
     t = time.perf_counter()
     curve = {}
+    need = max(settings.curve_train_trials) + settings.curve_test_trials
+    counts = {c: np.bincount(d.y, minlength=len(d.objects)) for c, d in data.items()}
+    eligible = [o for o in sorted(labels) if all(o in d.objects and counts[c][d.objects.index(o)] >= need
+                                         for c, d in data.items())]
+    left_out = [o for o in labels if o not in eligible]
+    if left_out and len(eligible) >= 2:
+        notes.append(f"curve: {len(eligible)} objects with at least {need} ok trials in every condition; left out: "
+                     f"{', '.join(left_out)}")
     for condition, d in data.items():
-        result = _learning_curve(d, settings=settings, notes=notes)
+        result = _learning_curve(d, settings=settings, notes=notes,
+                                 objects=eligible if len(eligible) >= 2 else None)
         if result is not None:
             curve[condition] = result
     timings["curve"] = time.perf_counter() - t

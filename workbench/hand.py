@@ -110,6 +110,11 @@ class HandConfig:
             series with the object's. 8 kN/m: the 2 mm silicone cover compresses about 0.25 mm under 2 N.
         fingertip_damping_n_s_per_m: contact damping of the fingertip cover (N s/m).
         link_friction: lateral friction coefficient of the fingers' silicone cover and the palm.
+        fingertip_spinning_friction_m: torsional friction lever of the fingertip pad (m). The soft pad touches
+            over a patch of radius a ~ 3.5 mm under the grip, and a patch under uniform pressure resists torsion
+            with (2/3) mu N a; Bullet combines spinning friction as s_tip * mu_object + s_object * mu_tip, so
+            s_tip = (2/3) a = 2.3 mm. Without it a pinched box swung about the pinch line after the operator let
+            go (0.1 m/s, undamped: measured on the pudding box).
         joint_damping_n_m_s: viscous damping of every joint (N m s/rad), tendon and bearing losses.
     """
 
@@ -120,6 +125,7 @@ class HandConfig:
     fingertip_stiffness_n_per_m: float = 8000.0
     fingertip_damping_n_s_per_m: float = 40.0
     link_friction: float = 1.0
+    fingertip_spinning_friction_m: float = 0.0023
     joint_damping_n_m_s: float = 0.002
 
     def __post_init__(self) -> None:
@@ -130,6 +136,7 @@ class HandConfig:
             "fingertip_stiffness_n_per_m": (self.fingertip_stiffness_n_per_m > 0, "> 0"),
             "fingertip_damping_n_s_per_m": (self.fingertip_damping_n_s_per_m >= 0, ">= 0"),
             "link_friction": (0 <= self.link_friction <= 5, "in [0, 5]"),
+            "fingertip_spinning_friction_m": (0 <= self.fingertip_spinning_friction_m <= 0.01, "in [0, 0.01] m"),
             "joint_damping_n_m_s": (self.joint_damping_n_m_s >= 0, ">= 0"),
         }
         for name, (ok, expected) in checks.items():
@@ -200,7 +207,8 @@ class Hand:
                              linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
         for j in self.fingertip_links.values():
             p.changeDynamics(self.body, j, contactStiffness=cfg.fingertip_stiffness_n_per_m,
-                             contactDamping=cfg.fingertip_damping_n_s_per_m, physicsClientId=c)
+                             contactDamping=cfg.fingertip_damping_n_s_per_m,
+                             spinningFriction=cfg.fingertip_spinning_friction_m, physicsClientId=c)
         for j in self._voltage_joints:  # reflected rotor inertia about the flexion axis (local z, see MotorModel)
             ixx, iyy, izz = p.getDynamicsInfo(self.body, j, physicsClientId=c)[2]
             p.changeDynamics(self.body, j, localInertiaDiagonal=[ixx, iyy, izz + cfg.motor.armature_kg_m2],

@@ -229,7 +229,9 @@ class _Trial:
 
         The operator holds the object between the fingertips, not against the palm or the phalanges: with the
         thumb and middle closed to the object's width (a kinematic preview), every hand link other than the
-        two fingertips must clear the object. The operator tries the drawn orientation and the same turned by
+        two fingertips must clear the object (else a phalanx meets it first and blocks the fingertip). Large
+        objects then sit lower than the pinch line: the fingertips meet a 66 mm can about 14 mm above its axis,
+        which is why the large cans are the set's least reliable grasps (closing note, README). The operator tries the drawn orientation and the same turned by
         +-90 deg about the pinch axis, moving the object out, perpendicular to the pinch axis (mostly down, away
         from the palm), in 2 mm steps up to 40 mm, and takes the presentation that needs the smallest move: a tall
         can is then held lying under the fingers, not through the palm, and large boxes are pinched near an edge,
@@ -260,6 +262,10 @@ class _Trial:
             hand.reset(pose)
         tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
         others = [-1] + [j for j in hand.link_index.values() if j not in tips]
+
+        def fits() -> bool:
+            return not any(p.getClosestPoints(obj, hand.body, 0.001, linkIndexB=j, physicsClientId=c) for j in others)
+
         best = None
         for turn in (0.0, np.pi / 2, -np.pi / 2):
             orn = tuple((Rotation.from_rotvec(turn * axis) * Rotation.from_quat(orientation_xyzw)).as_quat())
@@ -269,8 +275,7 @@ class _Trial:
                 pos = position + 0.002 * k * out
                 self.world.set_object_kinematic(pos.tolist(), orn)
                 p.performCollisionDetection(physicsClientId=c)
-                if not any(p.getClosestPoints(obj, hand.body, 0.001, linkIndexB=j, physicsClientId=c)
-                           for j in others):
+                if fits():
                     best = (k, pos, orn)
                     break
         hand.reset(OPEN_POSE)
