@@ -41,6 +41,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from web.geometry import Frame
+from workbench.dataset import completed_trials
 from workbench.errors import ConfigError, WorkbenchError
 
 #: A frame-per-tick trial function with `workbench.protocol.run_trial`'s signature, as "module:function".
@@ -740,15 +741,6 @@ def _cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "workbench.cli", *args]
 
 
-def _row_parts(parts: Path) -> int:
-    """Finished trials saved in a parts directory (the dataset module's row files)."""
-    from workbench import dataset
-
-    suffix = getattr(dataset, "_ROW_SUFFIX", ".row")
-    try:
-        return sum(1 for p in parts.iterdir() if p.name.endswith(suffix))
-    except FileNotFoundError:
-        return 0
 
 
 @dataclass(frozen=True)
@@ -808,7 +800,7 @@ class BatchJob:
 
     def progress(self) -> tuple[int, int]:
         """(finished trials, total trials)."""
-        done = self.spec.total if self.state == "done" else min(_row_parts(self.parts_dir), self.spec.total)
+        done = self.spec.total if self.state == "done" else min(completed_trials(self.spec.out), self.spec.total)
         return done, self.spec.total
 
     def poll(self) -> JobState:
@@ -834,7 +826,7 @@ class BatchJob:
                 return
             self._proc.stop()
             self.state = "cancelled"
-            done = _row_parts(self.parts_dir)
+            done = completed_trials(self.spec.out)
             self.message = (f"cancelled after {done} of {self.spec.total} trials; they are kept in "
                             f"{self.parts_dir} and the same batch started again resumes from them")
 

@@ -153,6 +153,17 @@ def parts_dir(out: str | os.PathLike[str]) -> Path:
     return out.with_name(out.name + PARTS_SUFFIX)
 
 
+def completed_trials(out: str | os.PathLike[str]) -> int:
+    """How many trials of the collection writing `out` are finished and persisted (for progress displays).
+
+    Safe to call while the collection runs, from another process: it counts the parts directory's row files.
+    """
+    try:
+        return sum(1 for p in parts_dir(out).iterdir() if p.name.endswith(_ROW_SUFFIX))
+    except FileNotFoundError:
+        return 0
+
+
 def csv_path(out: str | os.PathLike[str]) -> Path:
     """The CSV copy of a dataset path: `x.parquet` -> `x.csv`."""
     return Path(out).with_suffix(".csv")
