@@ -5,7 +5,7 @@
 Writes into DIR (default `data/reproduce/`, or `data/reproduce-quick/` with --quick): `dataset.parquet` (and its
 resumable parts directory: an interrupted reproduce resumes where it stopped), `report.json`, the plots, and
 prints Tables I and II beside the paper's numbers, the stabilized-versus-benchmark comparison and the curve.
-`--quick` runs a small version (10 objects of every kind, 8 trials, curve with 3 repeats) in a few minutes.
+`--quick` runs a small version (10 objects of every kind, 12 trials, curve with 3 repeats) in about 2 minutes.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def configure_reproduce(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None,
                         help="output directory (default data/reproduce, or data/reproduce-quick with --quick)")
     parser.add_argument("--trials", type=int, default=None, help="trials per object and condition (default 20; "
-                                                                 "8 with --quick)")
+                                                                 "12 with --quick)")
     parser.add_argument("--quick", action="store_true", help="a small, fast version (10 objects)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     parser.add_argument("--seed", type=int, default=0)
@@ -64,7 +64,7 @@ def configure_reproduce(parser: argparse.ArgumentParser) -> None:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
-    trials = args.trials if args.trials is not None else (8 if args.quick else 20)
+    trials = args.trials if args.trials is not None else (12 if args.quick else 20)
     out = args.out or (paths.DATA_DIR / ("reproduce-quick" if args.quick else "reproduce"))
     reproduce(out=out, trials=trials, quick=args.quick, workers=args.workers, seed=args.seed,
               progress=not args.no_progress)
