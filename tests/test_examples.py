@@ -1,9 +1,7 @@
 """Every example runs (briefly), so that none rots."""
 
 import runpy
-import sys
 
-import pytest
 
 from workbench import paths
 

@@ -768,7 +768,29 @@ class BatchSpec:
         return len(self.objects) * len(self.conditions) * self.trials
 
 
-class BatchJob:
+
+class _SubprocessJob:
+    """What the batch and evaluation jobs share: a `_Subprocess` in `self._proc`, `poll()` and `state`."""
+
+    _proc: "_Subprocess"
+    state: JobState
+
+    def poll(self) -> JobState:  # pragma: no cover - each job defines it
+        raise NotImplementedError
+
+    @property
+    def elapsed_s(self) -> float:
+        end = self._proc.ended or time.monotonic()
+        return end - self._proc.started
+
+    def wait(self, timeout_s: float) -> JobState:
+        deadline = time.monotonic() + timeout_s
+        while self.poll() == "running" and time.monotonic() < deadline:
+            time.sleep(0.1)
+        return self.state
+
+
+class BatchJob(_SubprocessJob):
     """One `workbench collect` run in the background.
 
     Args:
@@ -830,19 +852,9 @@ class BatchJob:
             self.message = (f"cancelled after {done} of {self.spec.total} trials; they are kept in "
                             f"{self.parts_dir} and the same batch started again resumes from them")
 
-    @property
-    def elapsed_s(self) -> float:
-        end = self._proc.ended or time.monotonic()
-        return end - self._proc.started
-
-    def wait(self, timeout_s: float) -> JobState:
-        deadline = time.monotonic() + timeout_s
-        while self.poll() == "running" and time.monotonic() < deadline:
-            time.sleep(0.1)
-        return self.state
 
 
-class EvaluationJob:
+class EvaluationJob(_SubprocessJob):
     """`workbench evaluate` on a dataset, in the background; the report and its plots land in a directory.
 
     Args:
@@ -890,16 +902,6 @@ class EvaluationJob:
             self._proc.stop()
             self.state, self.message = "cancelled", "evaluation cancelled"
 
-    @property
-    def elapsed_s(self) -> float:
-        end = self._proc.ended or time.monotonic()
-        return end - self._proc.started
-
-    def wait(self, timeout_s: float) -> JobState:
-        deadline = time.monotonic() + timeout_s
-        while self.poll() == "running" and time.monotonic() < deadline:
-            time.sleep(0.1)
-        return self.state
 
     def image(self, name: str) -> Path | None:
         path = self.out_dir / name

@@ -15,7 +15,7 @@ Both run at the control period (20 ms on the real robot) while the physics steps
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

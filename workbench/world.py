@@ -216,10 +216,6 @@ class World:
                 total += cp[9]
         return total
 
-    def touching(self, links: tuple[int, ...], *, min_force_n: float = 1e-3) -> bool:
-        """Whether any of these hand links presses on the object with at least `min_force_n`."""
-        return self.contact_force_n(links) >= min_force_n
-
     def close(self) -> None:
         if self.client is not None and self.client >= 0:
             try:
