@@ -260,6 +260,11 @@ def test_rows_columns_and_failed_trials(tmp_path, keys):
                                   frame[ok].reset_index(drop=True))  # fmt: skip
     manifest = read_dataset(tmp_path / "a" / "d.parquet").attrs["workbench"]
     assert manifest["seed"] == 0 and manifest["workbench_version"] == workbench.__version__
+    # the environment that ran the trials, for tracing a difference between machines
+    import numpy
+    import platform
+    env = manifest["environment"]
+    assert env["numpy"] == numpy.__version__ and env["python"] == platform.python_version() and env["pybullet"]
 
 
 @pytest.mark.slow

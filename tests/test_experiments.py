@@ -291,6 +291,42 @@ def test_bad_settings_raise_config_error(dataset):
         evaluate(dataset, feature_sets=["touch"])
     with pytest.raises(ConfigError, match="seed"):
         evaluate(dataset, seed=-1)
+    with pytest.raises(ConfigError, match="tau_normalization"):
+        evaluate(dataset, tau_normalization="minmax")
+
+
+def test_tau_is_standardized_within_each_trial_as_the_icub_code_does():
+    from workbench.features import TAU, feature_matrix, feature_rows, normalize_tau
+
+    rng = np.random.default_rng(4)
+    counts = rng.uniform(0, 200, size=(3, 24))
+    z = normalize_tau(counts)
+    np.testing.assert_allclose(z.mean(axis=1), 0, atol=1e-12)
+    np.testing.assert_allclose(z.std(axis=1), 1, atol=1e-12)
+    # the pattern only: a fingertip gain or grip level common to all 24 taxels changes nothing
+    np.testing.assert_allclose(normalize_tau(1.07 * counts + 3.0), z, atol=1e-12)
+    np.testing.assert_array_equal(normalize_tau(np.full((1, 24), 5.0)), np.zeros((1, 24)))
+    frame = pd.DataFrame(np.hstack([rng.normal(size=(3, 21)), counts]), columns=list(FEATURE_COLUMNS))
+    all_z = feature_matrix(frame, "all")
+    np.testing.assert_array_equal(all_z[:, :21], frame[list(FEATURE_COLUMNS[:21])].to_numpy())  # encoders untouched
+    np.testing.assert_allclose(all_z[:, 21:], z, atol=1e-12)
+    np.testing.assert_array_equal(feature_matrix(frame, "tau", tau="counts"), counts)
+    with pytest.raises(ValueError, match="23 of the 24 tau columns"):
+        feature_rows(counts[:, :23], TAU[:23])
+    with pytest.raises(ValueError, match="expected one of zscore, counts"):
+        feature_rows(counts, TAU, tau="unit")
+
+
+def test_tau_normalization_is_a_setting_of_the_evaluation_and_named_in_its_report(dataset):
+    # the synthetic taxels carry their class in their level as well as their pattern: both settings run and the
+    # report says which one it used
+    z = evaluate(dataset, seed=0, curve_repeats=0, feature_sets=["tau"])
+    counts = evaluate(dataset, seed=0, curve_repeats=0, feature_sets=["tau"], tau_normalization="counts")
+    assert "tau standardized within each trial" in z.to_text() and "tau in counts" in counts.to_text()
+    assert z.to_dict()["settings"]["tau_normalization"] == "zscore"
+    pred_z = z.table_i["benchmark"]["tau"].y_pred  # the noisier condition: errors to differ in
+    pred_c = counts.table_i["benchmark"]["tau"].y_pred
+    assert not np.array_equal(pred_z, pred_c)  # the setting reaches the fits
 
 
 def test_read_dataset_reads_any_table_of_trials_as_parquet_csv_or_directory_and_rejects_other_paths(tmp_path, dataset):

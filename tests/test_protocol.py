@@ -53,6 +53,32 @@ def test_series_is_sampled_at_the_control_period_and_tracks_the_grip(stab_trial)
     assert set(s["phase"]) >= {"approach", "stabilize", "squeeze", "wrap"}
 
 
+def test_tau_is_the_mean_of_the_reads_of_the_squeezes_tactile_window(monkeypatch):
+    from workbench.features import TAU
+    from workbench.protocol import ScriptedProtocol
+
+    reads = []
+    sense = ScriptedProtocol.sense
+
+    def recording_sense(self):
+        s = sense(self)
+        if self.phase == "squeeze":
+            reads.append((self.env.time_s, np.concatenate([s["taxels"]["thumb"], s["taxels"]["middle"]])))
+        return s
+
+    monkeypatch.setattr(ScriptedProtocol, "sense", recording_sense)
+    r = run_trial("tennis_ball", "stabilized", 5)
+    assert r.status == "ok", r.message
+    pc = ProtocolConfig()
+    start = r.phase_end_s["stabilize"] + pc.squeeze_ramp_s + pc.squeeze_wait_s
+    window = np.array([v for t, v in reads if t >= start - 1e-9])
+    assert len(window) == round(pc.tau_window_s / 0.02) + 1  # 51 reads at the 20 ms period, both ends included
+    assert r.phase_end_s["squeeze"] == pytest.approx(start + pc.tau_window_s)
+    tau = np.array([r.features[c] for c in TAU])
+    np.testing.assert_allclose(tau, window.mean(axis=0), rtol=0, atol=1e-9)
+    assert np.abs(window - window.mean(axis=0)).max() > 0.5  # the reads differ (noise): tau is not one read
+
+
 @pytest.mark.slow
 def test_conditions_differ_only_in_the_stable_grasp_model(stab_trial, bench_trial):
     # the same seed gives the same placement in both conditions

@@ -273,7 +273,7 @@ def run_classifiers(df: pd.DataFrame, settings: AblationSettings) -> dict[str, A
     from sklearn.preprocessing import StandardScaler
     from threadpoolctl import threadpool_limits
 
-    from workbench.features import FEATURE_SETS
+    from workbench.features import feature_matrix
 
     ok = df[df["status"] == "ok"]
     counts = ok["object"].value_counts()
@@ -285,7 +285,7 @@ def run_classifiers(df: pd.DataFrame, settings: AblationSettings) -> dict[str, A
     for name, (estimator, grid) in _classifiers(settings.seed).items():
         per_set = {}
         for fs in settings.classifier_sets:
-            X = ok[list(FEATURE_SETS[fs])].to_numpy(float)
+            X = feature_matrix(ok, fs)
             accs, fit_s = [], []
             for train, test in folds:
                 model = Pipeline([("scale", StandardScaler()), ("clf", clone(estimator))])
@@ -313,7 +313,7 @@ def run_placement(collector: _Collector, settings: AblationSettings, base: Any) 
     from sklearn.model_selection import StratifiedKFold
 
     from workbench.crossval import fit_predict
-    from workbench.features import FEATURE_SETS
+    from workbench.features import feature_matrix
 
     op, f = base.operator, settings.narrow_factor
     narrow_op = dataclasses.replace(op, lateral_range_m=f * op.lateral_range_m, axial_range_m=f * op.axial_range_m,
@@ -341,14 +341,13 @@ def run_placement(collector: _Collector, settings: AblationSettings, base: Any) 
     folds = list(StratifiedKFold(4, shuffle=True, random_state=settings.seed).split(np.zeros((y_w.size, 1)), y_w))
     transfer = {}
     for fs in settings.feature_sets:
-        cols = list(FEATURE_SETS[fs])
         accs = []
         for _, test in folds:
             held = set(zip(w.loc[test, "object"], w.loc[test, "trial"]))
             keep = np.array([(o, t) not in held for o, t in zip(n["object"], n["trial"])], dtype=bool)
             train = n[keep & n["object"].isin(both).to_numpy()]
-            pred, _, _ = fit_predict(train[cols].to_numpy(float), train["object"].map(index).to_numpy(int),
-                                      w.loc[test, cols].to_numpy(float), settings.seed)
+            pred, _, _ = fit_predict(feature_matrix(train, fs), train["object"].map(index).to_numpy(int),
+                                      feature_matrix(w.loc[test], fs), settings.seed)
             accs.append(float(np.mean(pred == y_w[test])))
         transfer[fs] = {"mean": float(np.mean(accs)), "std": float(np.std(accs, ddof=1)), "folds": accs,
                         "n_objects": len(both)}

@@ -18,7 +18,7 @@ from sklearn.preprocessing import StandardScaler
 from threadpoolctl import threadpool_limits
 
 from workbench.errors import ConfigError, DatasetError
-from workbench.features import FEATURE_SETS
+from workbench.features import FEATURE_SETS, TAU_NORMALIZATIONS, feature_matrix
 from workbench.krls import KernelRLSClassifier
 from workbench.results import CONDITIONS, STATUSES, check_seed
 
@@ -37,6 +37,8 @@ class EvaluationSettings:
         curve_repeats: random splits per point of the curve.
         top_pairs: most-confused pairs reported per confusion matrix.
         n_jobs: joblib workers for the fits (1: in process; -1: all cores).
+        tau_normalization: "zscore": tau standardized within each trial, as the iCub code hands it to its
+            classifier (`features.normalize_tau`); "counts": as recorded.
     """
 
     seed: int = 0
@@ -47,9 +49,13 @@ class EvaluationSettings:
     curve_repeats: int = 10
     top_pairs: int = 5
     n_jobs: int = 1
+    tau_normalization: str = "zscore"
 
     def __post_init__(self) -> None:
         check_seed(self.seed)
+        if self.tau_normalization not in TAU_NORMALIZATIONS:
+            raise ConfigError.out_of_range("tau_normalization", self.tau_normalization,
+                                           f"one of {', '.join(TAU_NORMALIZATIONS)}")
         if self.n_folds < 2:
             raise ConfigError.out_of_range("n_folds", self.n_folds, "an integer >= 2")
         unknown = [f for f in self.feature_sets if f not in FEATURE_SETS]
@@ -277,7 +283,7 @@ def cross_validate(
     splits = list(splitter.split(np.zeros((y.size, 1)), y))
     tasks = []
     for name in feature_sets:
-        X = frame[list(FEATURE_SETS[name])].to_numpy(dtype=float)
+        X = feature_matrix(frame, name, tau=settings.tau_normalization)
         tasks.extend((X[tr], y[tr], X[te], settings.seed) for tr, te in splits)
     outputs = _run_fits(tasks, settings.n_jobs)
     results = {}
@@ -370,7 +376,7 @@ def learning_curve(
         )
     if not n_values or settings.curve_repeats == 0:
         return None
-    X = data.frame[list(FEATURE_SETS["all"])].to_numpy(dtype=float)
+    X = feature_matrix(data.frame, "all", tau=settings.tau_normalization)
     members = [np.flatnonzero(data.y == c) for c in range(len(data.objects))]
     condition_index = CONDITIONS.index(data.condition)
     tasks, tests = [], []

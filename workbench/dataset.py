@@ -96,6 +96,35 @@ __all__ = [
 SEED_DOMAINS: tuple[str, ...] = ("evaluation", "demonstration")
 
 
+def environment() -> dict[str, str | None]:
+    """The interpreter, the numerical libraries and the machine that run the trials (recorded in a collection's
+    manifest)."""
+    import platform
+    from importlib import metadata
+
+    out: dict[str, str | None] = {"python": platform.python_version(), "system": platform.system(),
+                                  "machine": platform.machine(), "cpu": _cpu_model()}
+    for dist in ("numpy", "scipy", "pybullet", "pandas", "scikit-learn"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def _cpu_model() -> str | None:
+    import platform
+
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
 def trial_seed(seed: int, object_key: str, trial_index: int, *, domain: str = "evaluation") -> int:
     """The seed of trial `trial_index` of `object_key` in a collection seeded with `seed`.
 
@@ -426,6 +455,9 @@ def _collect(
         # Recorded, not checked on resume: a new release may resume parts whose results it would reproduce
         # (protocol_version and provenance decide that); this is the version that wrote the files.
         "workbench_version": __version__,
+        # Recorded, not checked: same seed, same bits holds on one environment; another CPU or another release
+        # of these libraries may change last bits that the contact dynamics amplify (README, "Results").
+        "environment": environment(),
     }
     sources = {k: "ycb" if catalog[k].is_ycb else "extra" for k in object_keys}
     tasks = [

@@ -38,7 +38,7 @@ from workbench.crossval import (
     prepare_conditions,
 )
 from workbench.errors import ConfigError, DatasetError
-from workbench.features import FEATURE_SET_LABELS, FEATURE_SETS, THETA_WRAP
+from workbench.features import FEATURE_SET_LABELS, FEATURE_SETS, TAU_NORMALIZATIONS, THETA_WRAP
 from workbench.results import CONDITIONS
 from workbench.schema import IDENTITY_STRING_COLUMNS, REQUIRED_COLUMNS, read_dataset, short_list, validate_dataset
 
@@ -225,7 +225,9 @@ class EvaluationReport:
         """Tables I and II beside the paper's numbers, the comparison, the confusions and the curve."""
         s = self.settings
         lines = self._table(
-            f"Table I: accuracy (%), {s.n_folds}-fold CV, mean +- std over folds", self.table_i, PAPER_TABLE_I
+            f"Table I: accuracy (%), {s.n_folds}-fold CV, mean +- std over folds; tau "
+            + ("standardized within each trial (the iCub code)" if s.tau_normalization == "zscore" else "in counts"),
+            self.table_i, PAPER_TABLE_I
         )
         lines.append("")
         if self.table_ii:
@@ -295,6 +297,7 @@ def evaluate(
     curve_repeats: int = 10,
     n_jobs: int = 1,
     feature_sets: Iterable[str] | None = None,
+    tau_normalization: str = "zscore",
 ) -> EvaluationReport:
     """Run the paper's recognition experiments on a table of trials.
 
@@ -304,6 +307,8 @@ def evaluate(
         curve_repeats: random splits per point of the accuracy-versus-training-trials curve (0: no curve).
         n_jobs: joblib workers for the fits (1: in process).
         feature_sets: names from `FEATURE_SETS` (None: all five, paper order).
+        tau_normalization: "zscore" (tau standardized within each trial, as the iCub code does:
+            `features.normalize_tau`) or "counts" (as recorded).
 
     Returns:
         The report: Tables I and II, comparison, confusions, curve, exclusions, timings.
@@ -318,6 +323,7 @@ def evaluate(
         curve_repeats=curve_repeats,
         n_jobs=n_jobs,
         feature_sets=tuple(FEATURE_SETS) if feature_sets is None else tuple(feature_sets),
+        tau_normalization=tau_normalization,
     )
     validate_dataset(df)
     df = df.assign(**{c: df[c].astype(object) for c in IDENTITY_STRING_COLUMNS})  # categorical -> plain str values
@@ -386,6 +392,9 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
         default=",".join(FEATURE_SETS),
         help=f"comma-separated subset of {','.join(FEATURE_SETS)} (default: all five)",
     )
+    parser.add_argument("--tau", choices=TAU_NORMALIZATIONS, default="zscore",
+                        help="how tau enters the learning: zscore (within each trial, as the iCub code; default) or "
+                             "counts (as recorded)")
 
 
 def run_evaluate(args: argparse.Namespace) -> dict[str, Any]:
@@ -398,7 +407,8 @@ def run_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     feature_sets = [f.strip() for f in args.feature_sets.split(",") if f.strip()]
     df = read_dataset(args.dataset)
     report = evaluate(
-        df, seed=args.seed, curve_repeats=args.curve_repeats, n_jobs=args.n_jobs, feature_sets=feature_sets
+        df, seed=args.seed, curve_repeats=args.curve_repeats, n_jobs=args.n_jobs, feature_sets=feature_sets,
+        tau_normalization=args.tau,
     )
     text = report.to_text()
     print(text)

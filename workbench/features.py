@@ -4,12 +4,18 @@
 - encoder features are hall-effect joint angles in degrees, channel `<finger>_<k>` with k = 1 (proximal),
   2 (middle), 3 (distal) phalanx joint;
 - tactile features are raw fingertip taxel responses in counts (0..255), taxel numbering as
-  `fingertip_taxels.csv`.
+  `fingertip_taxels.csv`, averaged over the squeeze's tactile window. The dataset keeps them in counts; the
+  learning sees them as the iCub code does, standardized per trial (`normalize_tau`, `feature_matrix`).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 PHALANX_JOINTS = (1, 2, 3)
@@ -72,3 +78,44 @@ FEATURE_SET_SHORT: dict[str, str] = {
 }
 
 assert len(FEATURE_COLUMNS) == 45 and len(set(FEATURE_COLUMNS)) == 45
+
+#: How tau enters the learning: "zscore", standardized within each trial (`normalize_tau`, the iCub code), or
+#: "counts", as recorded.
+TauNormalization = Literal["zscore", "counts"]
+TAU_NORMALIZATIONS: tuple[str, ...] = ("zscore", "counts")
+
+
+def normalize_tau(counts) -> np.ndarray:
+    """The 24 taxels of each trial (rows, shape (..., 24)) minus their mean, over their standard deviation.
+
+    This is what the iCub code hands its classifier (`ICubUtil::normalizeVector` on the averaged taxel data,
+    robotology/tactile-control): the pattern over the two fingertips, without the overall level that the grip
+    force and each fingertip's gain set. A trial whose taxels are all equal maps to zeros.
+    """
+    counts = np.asarray(counts, dtype=float)
+    centred = counts - counts.mean(axis=-1, keepdims=True)
+    std = np.sqrt((centred**2).mean(axis=-1, keepdims=True))
+    return np.divide(centred, std, out=np.zeros_like(centred), where=std > 0)
+
+
+def feature_rows(X, columns: Sequence[str], *, tau: str = "zscore") -> np.ndarray:
+    """Feature rows (shape (n, len(columns))) as the learning sees them: the tau block normalized per trial
+    (`tau="zscore"`) or left in counts ("counts"). A column list that holds tau holds all 24 of its taxels."""
+    if tau not in TAU_NORMALIZATIONS:
+        raise ValueError(f"tau normalization {tau!r}; expected one of {', '.join(TAU_NORMALIZATIONS)}")
+    X = np.array(X, dtype=float, ndmin=2)
+    index = [i for i, c in enumerate(columns) if c in _TAU_SET]
+    if index and tau == "zscore":
+        if len(index) != len(TAU):
+            raise ValueError(f"{len(index)} of the {len(TAU)} tau columns; the per-trial normalization needs all")
+        X[:, index] = normalize_tau(X[:, index])
+    return X
+
+
+def feature_matrix(frame: "pd.DataFrame", feature_set: str, *, tau: str = "zscore") -> np.ndarray:
+    """A feature set's matrix (trials x features) from a dataset's rows, as the learning sees it."""
+    columns = FEATURE_SETS[feature_set]
+    return feature_rows(frame[list(columns)].to_numpy(dtype=float), columns, tau=tau)
+
+
+_TAU_SET = frozenset(TAU)

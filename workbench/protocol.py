@@ -37,7 +37,7 @@ from workbench.stable_grasp import OUTPUT_MOTORS, StableGraspModel
 from workbench.trial_config import ProtocolConfig, TrialConfig
 
 #: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 
 WRAP_FINGERS = ("index", "ring", "little")
 # the wrap's tendon-coupled joints -> their coupling ratio (joint angle per motor angle)
@@ -387,21 +387,27 @@ class ScriptedProtocol:
         self.end_phase()
 
     def squeeze(self) -> None:
-        """Phase 5: the grip rises to the squeeze value and is held for the paper's wait. Reads tau and
-        Theta_grasp_fin."""
+        """Phase 5: the grip rises to the squeeze value and is held for the paper's wait, then for the iCub
+        code's tactile collection window, over which tau is averaged (`ProtocolConfig.tau_window_s`). Reads tau
+        and Theta_grasp_fin."""
         pc, w, alpha_target = self.pc, self.env, self.alpha_target
         self.phase = "squeeze"
         t0 = w.time_s
-        while w.time_s - t0 < pc.squeeze_ramp_s + pc.squeeze_wait_s - 1e-9:
+        window_start = pc.squeeze_ramp_s + pc.squeeze_wait_s
+        tau_sum, tau_reads = np.zeros(len(TAU)), 0
+        while True:
             s = self.sense()
             self.check_held(s)
+            if w.time_s - t0 >= window_start - 1e-9:  # the reads of the window, the last one included
+                tau_sum += np.concatenate([s["taxels"]["thumb"], s["taxels"]["middle"]])
+                tau_reads += 1
+            if w.time_s - t0 >= window_start + pc.tau_window_s - 1e-9:
+                break
             grip = pc.grip_init_n + min_jerk(w.time_s - t0, pc.squeeze_ramp_s) * (pc.grip_squeeze_n - pc.grip_init_n)
             self.pinch_control(s, alpha_target, grip)
             self.tick(s)
-        s = self.sense()
-        self.check_held(s)
         self.check_still("tau")
-        self.features.update(zip(TAU, np.concatenate([s["taxels"]["thumb"], s["taxels"]["middle"]])))
+        self.features.update(zip(TAU, tau_sum / tau_reads))
         self.features.update(zip(THETA_GRASP_FIN, self.encoders(s, GRASP_CHANNELS)))
         self.extras.update({"alpha_squeezed_rad": s["alpha"], "d_squeezed_m": s["d"],
                             "f_thumb_squeezed_n": s["force"]["thumb"], "f_middle_squeezed_n": s["force"]["middle"]})

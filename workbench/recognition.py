@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from workbench.errors import ConfigError, DatasetError
-from workbench.features import FEATURE_SETS
+from workbench.features import FEATURE_SETS, feature_matrix, feature_rows
 from workbench.results import CONDITIONS
 
 #: phase -> the feature set complete at its end.
@@ -84,7 +84,7 @@ class Recognizer:
         for name in feature_sets:
             model = make_pipeline(StandardScaler(), KernelRLSClassifier(random_state=seed))
             with threadpool_limits(limits=1, user_api="blas"):
-                models[name] = model.fit(ok[list(FEATURE_SETS[name])].to_numpy(float), y)
+                models[name] = model.fit(feature_matrix(ok, name), y)
         counts = ok["object"].astype(str).value_counts()
         return cls(condition=condition, labels=labels, models=models,
                    n_trials={o: int(counts[o]) for o in labels})
@@ -108,7 +108,7 @@ class Recognizer:
             raise ConfigError(f"feature set {feature_set!r} needs {len(columns)} finite features; missing or "
                               f"not finite: {shown}")
         model = self.models[feature_set]
-        x = np.array([[float(features[c]) for c in columns]])
+        x = feature_rows([[float(features[c]) for c in columns]], columns)
         out = np.asarray(model.decision_function(x), float)
         classes = [str(c) for c in model[-1].classes_]
         values = np.stack([-out, out], axis=1)[0] if out.ndim == 1 else out[0]  # 2 classes: opposite outputs

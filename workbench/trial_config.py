@@ -24,7 +24,8 @@ class ProtocolConfig:
 
     The iCub code uses stabilize 4 s, squeeze 4 s, proximal closure 3 s and distal closure 4 s; the simulated
     hand settles faster (force loop: about 0.2 s, object position: about 1 s), so the phases are shorter (a
-    trial is 6.2 s simulated), except the paper's 3 s wait while squeezing.
+    trial is about 7 s simulated), except the paper's 3 s wait while squeezing and the code's 1 s tactile
+    window after it.
 
     Attributes:
         control_period_s: controller period (s).
@@ -47,6 +48,12 @@ class ProtocolConfig:
         reference_move_s: duration of the minimum-jerk moves of alpha_o^r and Theta_np (s).
         squeeze_ramp_s: time to raise the grip to the squeeze value (s).
         squeeze_wait_s: the paper's wait before reading the taxels (s).
+        tau_window_s: tau is the mean of the thumb's and middle's taxel reads over this window, which follows
+            the wait, at the squeeze grip (s; 0: the one read at the end of the wait). The iCub code does this:
+            its object-recognition task averages the raw taxel data over `ml.tactileDataCollectionTime` = 1 s
+            after the 3 s squeeze (robotology/tactile-control, ControlTask.cpp, state TACTILE_DATA_COLLECTION;
+            METHOD.md's "squeeze 4 s"). 51 reads at the 20 ms period cut the 1-count white noise to 0.14
+            counts; baseline offsets and drift stay.
         wrap_s: the longest the wrap lasts, both stages, before Theta_wrap is read (s). The wrap follows the
             iCub controller's two stages (`WrapStop`): proximal closure (at most wrap_s - wrap_distal_s = 0.6 s;
             the index touches within it in 100 % of the ok trials) then distal closure. Kept at 1 s: a 1.6 s wrap
@@ -99,6 +106,7 @@ class ProtocolConfig:
     reference_move_s: float = 1.0
     squeeze_ramp_s: float = 0.3
     squeeze_wait_s: float = 3.0
+    tau_window_s: float = 1.0
     wrap_s: float = 1.0
     wrap_distal_s: float = 0.4
     wrap_press_n: float = 1.0
@@ -132,6 +140,9 @@ class ProtocolConfig:
                                            "'contact' or 'model_mean'")
         if not (isinstance(self.stall_ticks, int) and self.stall_ticks >= 1):
             raise ConfigError.out_of_range("stall_ticks", self.stall_ticks, "an integer >= 1")
+        if not (isinstance(self.tau_window_s, (int, float)) and math.isfinite(self.tau_window_s)
+                and self.tau_window_s >= 0):
+            raise ConfigError.out_of_range("tau_window_s", self.tau_window_s, "a finite value >= 0 (s)")
         if not (math.isfinite(self.wrap_press_n) and self.wrap_press_n >= 0):
             raise ConfigError.out_of_range("wrap_press_n", self.wrap_press_n, "a finite value >= 0")
         if self.wrap_distal_s >= self.wrap_s:
