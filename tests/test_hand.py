@@ -189,6 +189,33 @@ def test_ring_and_little_read_different_angles_when_only_the_ring_touches():
     assert enc["ring_2"] == pytest.approx(math.degrees(0.8), abs=1.5)  # the ring's own distal joints go on
 
 
+def test_a_torque_limited_motor_stalls_where_its_tendons_load_reaches_the_bound():
+    # The same box blocks the ring's proximal phalanx; bounded at 0.06 N m, the ring+little motor stops where
+    # its six tendons' load sum_j r_j k (r_j q_m - q_j) reaches the bound, far short of its 2.4 rad target, and
+    # the little finger stops with it; lifting the bound lets it close on.
+    limit = 0.06
+    with World(WorldConfig(ideal_sensors=True)) as w:
+        h = w.hand
+        _fixed_box(w, _swept_com(h, "ring_1", 1.0))
+        h.set_position("ring_little", 2.4)
+        h.limit_torque("ring_little", limit)
+        w.step(500)
+        q, q_m = h.joint_positions(), h.motor_positions()["ring_little"]
+        k = h.config.tendon.stiffness_n_m_per_rad
+        load = sum(r * k * (r * q_m - q[j]) for j, r in COUPLING["ring_little"])
+        assert load == pytest.approx(limit, rel=0.05)
+        assert q_m < 1.0  # stalled, not at its 2.4 rad target
+        assert q["little_1"] < 0.4  # the little stopped with the motor (0.8 rad unbounded)
+        h.limit_torque("ring_little", None)
+        w.step(500)
+        assert h.joint_positions()["little_1"] == pytest.approx(0.8, abs=0.03)
+        assert h.motor_positions()["ring_little"] == pytest.approx(2.4)
+        with pytest.raises(ConfigError, match="has no tendons"):
+            h.limit_torque("thumb_proximal", 0.1)
+        with pytest.raises(ConfigError, match="torque_n_m"):
+            h.limit_torque("ring_little", -1.0)
+
+
 def test_tendon_spring_deflects_by_torque_over_stiffness():
     # No gravity; a steady 5 N push opening the index's distal phalanx at its centre of mass (8.25 mm from its
     # joint): 0.041 N m, so the joint lags its command by 0.041 / k rad.

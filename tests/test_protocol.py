@@ -280,17 +280,40 @@ def test_wrap_reads_ring_and_little_apart_and_reports_why_each_finger_stopped(st
 
 
 @pytest.mark.slow
-def test_the_distal_closure_wraps_on_after_the_fingertips_touched(stab_trial):
-    # tennis ball, seed 3: the index and the ring touch with their fingertips in the proximal closure; in the
-    # distal closure the index distal pair closes on, and ring and little end apart
-    x, s = stab_trial.extras, stab_trial.series
-    assert x["wrap_touch_index"] == 1.0 and x["wrap_touch_ring"] == 1.0 and x["wrap_stall_index"] == 1.0
-    wrap = s[s["phase"] == "wrap"]
-    t_distal = wrap["t_s"].iloc[0] + ProtocolConfig().wrap_s - ProtocolConfig().wrap_distal_s
-    first, last = wrap[wrap["t_s"] < t_distal].iloc[-1], wrap.iloc[-1]
-    assert last["enc_index_3_deg"] - first["enc_index_3_deg"] >= 0.7  # two encoder steps, after the touch
-    assert last["motor_index_distal_rad"] > first["motor_index_distal_rad"]
+def test_the_distal_closure_restarts_the_touched_fingers_and_each_ends_on_a_stall(stab_trial):
+    # tennis ball, seed 3: the index and the ring touch with their fingertips in the proximal closure; the
+    # distal closure restarts them, every finger ends on a stall, and ring and little end apart
+    x = stab_trial.extras
+    assert x["wrap_touch_index"] == 1.0 and x["wrap_touch_ring"] == 1.0
+    assert all(x[f"wrap_stall_{f}"] == 1.0 for f in ("index", "ring", "little"))
     f = stab_trial.features
     ring = [f[f"wrap_ring_{k}_deg"] for k in (1, 2, 3)]
     little = [f[f"wrap_little_{k}_deg"] for k in (1, 2, 3)]
     assert max(abs(a - b) for a, b in zip(ring, little)) >= 0.7
+
+
+@pytest.mark.slow
+def test_the_ring_little_motor_presses_with_at_most_the_enclosure_voltages_torque():
+    # ground truth at every wrap tick: the shared motor's six tendons never load it beyond the bound
+    # (wrap_ring_little_duty x stall torque), however far its target leads; it does reach the bound once a
+    # finger is blocked
+    from workbench.env import HandEnv
+    from workbench.hand import COUPLING
+    from workbench.protocol import ScriptedProtocol
+
+    env = HandEnv()
+    hand = env.hand
+    bound = ProtocolConfig().wrap_ring_little_duty * hand.config.motor.stall_torque_n_m
+    k = hand.config.tendon.stiffness_n_m_per_rad
+    loads = []
+
+    def on_tick(protocol, row):
+        if protocol.phase == "wrap":
+            q, q_m = env.hand.joint_positions(), env.hand.motor_positions()["ring_little"]
+            loads.append(sum(r * k * (r * q_m - q[j]) for j, r in COUPLING["ring_little"]))
+
+    ScriptedProtocol(env, "stabilized", on_tick=on_tick).run("tennis_ball", 3)
+    env.close()
+    loads = np.array(loads[1:])  # from the first physics step under the bound on
+    assert np.abs(loads).max() <= bound * 1.05
+    assert loads.max() >= bound * 0.9

@@ -318,6 +318,9 @@ class Hand:
         self.position_targets = {m: 0.0 for m in MOTORS if m not in VOLTAGE_MOTORS}
         self._spring_targets = [0.0] * len(self._spring_joints)
         self._targets_dirty = True
+        # tendon-coupled motors with a torque limit: (motor, limit, [(index into the tendon joints, ratio)])
+        self._torque_limits: list[tuple[str, float, list[tuple[int, float]]]] = []
+        self._stalled_at: dict[str, float] = {}  # a torque-limited motor's angle at the last physics step
 
     # -- setup -----------------------------------------------------------------------------------------------
     def _motor_limits(self) -> dict[str, tuple[float, float]]:
@@ -364,6 +367,24 @@ class Hand:
                               f"{', '.join(VOLTAGE_MOTORS)}") from None
         self.commands[i] = float(np.clip(command, -1.0, 1.0))
 
+    def limit_torque(self, motor: str, torque_n_m: float | None) -> None:
+        """Bound a tendon-coupled motor's output torque (N m at the motor angle), or lift the bound (None).
+
+        The servo then stops where its tendons' load, sum_j ratio_j * tau_j (virtual work through the coupling),
+        reaches the bound, short of its target: a motor driven at a limited voltage stalls against what its
+        fingers press on. Without a bound the servo is ideal and its angle is its target. `reset` lifts every
+        bound.
+        """
+        if motor not in ELASTIC_MOTORS:
+            raise ConfigError(f"motor {motor!r} has no tendons; tendon-coupled motors: {', '.join(ELASTIC_MOTORS)}")
+        self._torque_limits = [entry for entry in self._torque_limits if entry[0] != motor]
+        self._stalled_at.pop(motor, None)
+        if torque_n_m is not None:
+            if not (math.isfinite(torque_n_m) and torque_n_m > 0):
+                raise ConfigError.out_of_range("torque_n_m", torque_n_m, "a finite value > 0 (N m), or None")
+            joints = [(i, r) for i, (m, r) in enumerate(self._spring_coupling) if m == motor]
+            self._torque_limits.append((motor, float(torque_n_m), joints))
+
     def set_position(self, motor: str, q_rad: float) -> None:
         """Position target of a position-controlled motor (motor angle, rad), clipped to its range.
 
@@ -378,8 +399,10 @@ class Hand:
         self._targets_dirty = True
 
     def reset(self, motor_positions: dict[str, float]) -> None:
-        """Teleport the joints to motor positions (rad) at rest; position targets follow, voltages go to 0."""
+        """Teleport the joints to motor positions (rad) at rest; position targets follow, voltages go to 0, torque
+        bounds (`limit_torque`) are lifted."""
         self.commands[:] = 0.0
+        self._torque_limits, self._stalled_at = [], {}
         for motor, joints in COUPLING.items():
             lo, hi = self.motor_limits[motor]
             q = float(min(max(motor_positions.get(motor, 0.0), lo), hi))
@@ -431,8 +454,19 @@ class Hand:
         k, cd, tmax = self._tendon_k, self._tendon_c, self._tendon_max_n_m
         torques = [min(max(st * (min(max(float(u), -1.0), 1.0) - s[1] / nl), -st), st)
                    for u, s in zip(self.commands.tolist(), states)]
-        torques += [min(max(k * (t - s[0]) - cd * s[1], -tmax), tmax)
-                    for t, s in zip(self._spring_targets, states[len(VOLTAGE_MOTORS):])]
+        springs = states[len(VOLTAGE_MOTORS):]
+        targets = self._spring_targets
+        if self._torque_limits:
+            # a torque-limited motor: where its tendons' load sum_j r_j k (r_j q_m - q_j) equals the bound
+            targets = list(targets)
+            for motor, limit, joints in self._torque_limits:
+                rq = sum(r * springs[i][0] for i, r in joints)
+                r2 = sum(r * r for _, r in joints)
+                q_m = min(max(self.position_targets[motor], (rq - limit / k) / r2), (rq + limit / k) / r2)
+                for i, r in joints:
+                    targets[i] = q_m * r
+                self._stalled_at[motor] = q_m
+        torques += [min(max(k * (t - s[0]) - cd * s[1], -tmax), tmax) for t, s in zip(targets, springs)]
         p.setJointMotorControlArray(self.body, self._torque_joints, p.TORQUE_CONTROL, forces=torques,
                                     physicsClientId=c)
 
@@ -446,10 +480,11 @@ class Hand:
     def motor_positions(self) -> dict[str, float]:
         """Each motor's angle (rad), as its own encoder reads it.
 
-        Position-controlled motors: the servo's angle (its target). Voltage motors drive their proximal joint
-        rigidly: that joint's angle.
+        Position-controlled motors: the servo's angle (its target; a torque-limited one's where its load stopped
+        it, `limit_torque`). Voltage motors drive their proximal joint rigidly: that joint's angle.
         """
         out = dict(self.position_targets)
+        out.update(self._stalled_at)  # a torque-limited servo stands where its load stopped it
         states = p.getJointStates(self.body, self._voltage_joints, physicsClientId=self.client)
         out.update({m: s[0] for m, s in zip(VOLTAGE_MOTORS, states)})
         return {m: out[m] for m in MOTORS}

@@ -37,7 +37,7 @@ from workbench.stable_grasp import OUTPUT_MOTORS, StableGraspModel
 from workbench.trial_config import ProtocolConfig, TrialConfig
 
 #: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
-PROTOCOL_VERSION = 5
+PROTOCOL_VERSION = 6
 
 WRAP_FINGERS = ("index", "ring", "little")
 # the wrap's tendon-coupled joints -> their coupling ratio (joint angle per motor angle)
@@ -434,6 +434,8 @@ class ScriptedProtocol:
             return max(target, min(target + step, cap))
 
         index_pair, fingers = ("index_2", "index_3"), {f: tuple(f"{f}_{k}" for k in (1, 2, 3)) for f in WRAP_FINGERS}
+        # the ring+little motor presses with at most the torque of the iCub code's enclosure voltage
+        hand.limit_torque("ring_little", pc.wrap_ring_little_duty * hand.config.motor.stall_torque_n_m)
         for stage, t_end in (("proximal", pc.wrap_s - pc.wrap_distal_s), ("distal", pc.wrap_s)):
             if stage == "distal":
                 stop.start_distal()

@@ -71,6 +71,14 @@ class ProtocolConfig:
             out of the pinch in the wrap (docs/method.md).
         wrap_duty: index proximal duty cycle while the index closes, in both stages (a third of it once it has
             stopped).
+        wrap_ring_little_duty: the voltage that bounds the ring+little motor's torque in the wrap, as a duty cycle
+            (its stall torque, `MotorModelConfig.stall_torque_n_m`, times this; `Hand.limit_torque`). The iCub
+            code drives that motor through the whole enclosure at a constant PWM of 300 where its force loop
+            saturates at 2666 (robotology/tactile-control, `ml.handEnclosureRingLittleJointPwm`,
+            `control.lowPidMaxSatLim`); at this workbench's 0.8 saturation duty that is 0.8 * 300 / 2666 = 0.09,
+            0.059 N m at the motor. Unbounded, the servo went on loading the ring's tendons while the little
+            finger was still closing, up to 3.6 N on the gelatin box, and pushed it out of the pinch
+            (docs/holding.md). The same motor as the proximal ones is assumed (its stall torque).
         stall_speed_deg_s: a wrapping finger has stalled when none of its three encoders moved faster than this
             over the last `stall_ticks` control ticks (deg/s). 20 deg/s is about a third of the slowest free
             closing speed (ring and little joints: wrap_speed_rad_s / 3 = 57 deg/s), and over 3 ticks (60 ms) it
@@ -111,6 +119,7 @@ class ProtocolConfig:
     wrap_distal_s: float = 0.4
     wrap_press_n: float = 1.0
     wrap_duty: float = 0.2
+    wrap_ring_little_duty: float = 0.09
     wrap_speed_rad_s: float = 3.0
     stall_speed_deg_s: float = 20.0
     stall_ticks: int = 3
@@ -128,7 +137,7 @@ class ProtocolConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError.out_of_range(name, v, "a finite value > 0")
-        for name in ("approach_duty", "wrap_duty"):
+        for name in ("approach_duty", "wrap_duty", "wrap_ring_little_duty"):
             if not 0 < getattr(self, name) <= 1:
                 raise ConfigError.out_of_range(name, getattr(self, name), "in (0, 1]")
         if not isinstance(self.high_level, bool):
