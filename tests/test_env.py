@@ -111,6 +111,7 @@ def test_replaying_an_episodes_commands_reproduces_its_physics():
         end = env.object_position_m()
         assert "squeeze" in result.phase_end_s and len(log) > 100
         assert log[0].holding and not log[-1].holding  # the operator let go on the way
+        assert not log[0].torque_limits_n_m and log[-1].torque_limits_n_m.keys() == {"ring_little"}  # the wrap's
         env.reset(object_key="golf_ball", seed=3, observe=False)
         env.replay(log)
         np.testing.assert_array_equal(end, env.object_position_m())

@@ -64,11 +64,13 @@ class CommandRecord:
         commands: motor -> duty cycle (voltage motors) or angle (rad).
         holding: the operator still held the object.
         push_n: the perturbation force (N, world), or None.
+        torque_limits_n_m: tendon-coupled motor -> its torque bound (N m, `HandEnv.limit_torque`); absent: none.
     """
 
     commands: Mapping[str, float]
     holding: bool
     push_n: tuple[float, float, float] | None
+    torque_limits_n_m: Mapping[str, float] = field(default_factory=dict)
 
 
 def level_orientation(placement: Placement, thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tuple:
@@ -281,10 +283,14 @@ class HandEnv:
         """Step through recorded ticks (`command_log` of an episode from the same reset): the same commands, the
         operator's release and pushes at the same ticks, no sensing. From the same reset this reproduces the
         episode's physics bit for bit; the bench times it as the floor of an episode's wall time."""
+        hand = self.world.hand
         for rec in log:
             if self.world.holding and not rec.holding:
                 self.release()
             self.push(rec.push_n)
+            if rec.torque_limits_n_m != hand.torque_limits():
+                for motor in set(hand.torque_limits()) | set(rec.torque_limits_n_m):
+                    hand.limit_torque(motor, rec.torque_limits_n_m.get(motor))
             self.step(rec.commands)
 
     def close(self) -> None:
@@ -398,6 +404,12 @@ class HandEnv:
             else:
                 raise ConfigError(f"unknown motor {motor!r}; known: {', '.join(MOTORS)}")
 
+    def limit_torque(self, motor: str, torque_n_m: float | None) -> None:
+        """Bound a tendon-coupled motor's torque (N m; None lifts the bound) from the next step on: its servo stalls
+        where its tendons' load reaches the bound (`Hand.limit_torque`). `reset` lifts every bound; the command
+        log records them, so that `replay` applies them at the same ticks."""
+        self.world.hand.limit_torque(motor, torque_n_m)
+
     def push(self, force_n) -> None:
         """Push the object at its centre of mass with a world-frame force (3,) N during the following `step`s,
         until `push(None)` (the demonstrations' perturbation)."""
@@ -420,7 +432,8 @@ class HandEnv:
                 hand = w.hand
                 self.command_log.append(CommandRecord(
                     commands={**dict(zip(VOLTAGE_MOTORS, hand.commands.tolist())), **hand.position_targets},
-                    holding=w.holding, push_n=None if self._push is None else tuple(self._push)))
+                    holding=w.holding, push_n=None if self._push is None else tuple(self._push),
+                    torque_limits_n_m=hand.torque_limits()))
             w.update_softness()
             if self._push is None:
                 w.step(self.substeps)

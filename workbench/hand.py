@@ -385,6 +385,10 @@ class Hand:
             joints = [(i, r) for i, (m, r) in enumerate(self._spring_coupling) if m == motor]
             self._torque_limits.append((motor, float(torque_n_m), joints))
 
+    def torque_limits(self) -> dict[str, float]:
+        """The tendon-coupled motors' torque bounds now in force (motor -> N m)."""
+        return {motor: limit for motor, limit, _ in self._torque_limits}
+
     def set_position(self, motor: str, q_rad: float) -> None:
         """Position target of a position-controlled motor (motor angle, rad), clipped to its range.
 

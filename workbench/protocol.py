@@ -435,7 +435,7 @@ class ScriptedProtocol:
 
         index_pair, fingers = ("index_2", "index_3"), {f: tuple(f"{f}_{k}" for k in (1, 2, 3)) for f in WRAP_FINGERS}
         # the ring+little motor presses with at most the torque of the iCub code's enclosure voltage
-        hand.limit_torque("ring_little", pc.wrap_ring_little_duty * hand.config.motor.stall_torque_n_m)
+        w.limit_torque("ring_little", pc.wrap_ring_little_duty * hand.config.motor.stall_torque_n_m)
         for stage, t_end in (("proximal", pc.wrap_s - pc.wrap_distal_s), ("distal", pc.wrap_s)):
             if stage == "distal":
                 stop.start_distal()
