@@ -112,7 +112,8 @@ def test_a_config_file_changes_the_trial_and_is_recorded(tmp_path, capsys):
     default, short = runs["default"], runs["file"]
     assert short["status"] == default["status"] == "ok"
     squeeze = {k: r["phase_end_s"]["squeeze"] - r["phase_end_s"]["stabilize"] for k, r in runs.items()}
-    assert squeeze["default"] == pytest.approx(3.3, abs=0.021) and squeeze["file"] == pytest.approx(1.3, abs=0.021)
+    # ramp 0.3 s + wait + the 1 s tactile window
+    assert squeeze["default"] == pytest.approx(4.3, abs=0.021) and squeeze["file"] == pytest.approx(2.3, abs=0.021)
     assert short["features"] != default["features"]
     out = tmp_path / "d.parquet"
     assert main(["collect", "--objects", "plum", "--trials", "1", "--conditions", "benchmark", "--out", str(out),

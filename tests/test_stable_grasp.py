@@ -25,14 +25,17 @@ def test_committed_model_predicts_within_the_demonstrated_ranges():
 
 
 @pytest.mark.slow
-def test_a_committed_demonstration_is_judged_stable_again_bit_for_bit():
+def test_a_committed_demonstration_is_judged_stable_again():
+    # On the machine that made the demonstrations this is the same trial bit for bit; another CPU or other
+    # releases of the numerical libraries change last bits that the trial's contact dynamics grow (README,
+    # "Results"). On a second machine d, the model's input, came out 3.4 um apart; the object's move under the
+    # perturbation push, 0.40 mm against 0.32: what that move decides, the stability, must agree.
     demos = pd.read_csv(DEMOS)
     row = demos.iloc[0]
     theta = {m: float(row[f"{m}_rad"]) for m in OUTPUT_MOTORS}
     judged = judge_candidate(row.object, int(row.placement_seed), float(row.alpha_ref_rad), theta)
     assert judged["stable"]
-    assert judged["d_m"] == pytest.approx(row.d_m, rel=1e-5)
-    assert judged["shift_m"] == pytest.approx(row.shift_m, rel=1e-5)
+    assert judged["d_m"] == pytest.approx(row.d_m, abs=5e-5)
 
 
 def test_committed_demonstrations_use_the_demonstration_seed_domain():
