@@ -18,7 +18,7 @@ from sklearn.preprocessing import StandardScaler
 from threadpoolctl import threadpool_limits
 
 from workbench.errors import ConfigError, DatasetError
-from workbench.features import FEATURE_SETS, TAU_NORMALIZATIONS, feature_matrix
+from workbench.features import FEATURE_SETS, TAU_NORMALIZATIONS, TauNormalization, feature_matrix
 from workbench.krls import KernelRLSClassifier
 from workbench.results import CONDITIONS, STATUSES, check_seed
 
@@ -49,7 +49,7 @@ class EvaluationSettings:
     curve_repeats: int = 10
     top_pairs: int = 5
     n_jobs: int = 1
-    tau_normalization: str = "zscore"
+    tau_normalization: TauNormalization = "zscore"
 
     def __post_init__(self) -> None:
         check_seed(self.seed)

@@ -288,8 +288,9 @@ class HandEnv:
             if self.world.holding and not rec.holding:
                 self.release()
             self.push(rec.push_n)
-            if rec.torque_limits_n_m != hand.torque_limits():
-                for motor in set(hand.torque_limits()) | set(rec.torque_limits_n_m):
+            limits = hand.torque_limits()
+            if rec.torque_limits_n_m != limits:
+                for motor in set(limits) | set(rec.torque_limits_n_m):
                     hand.limit_torque(motor, rec.torque_limits_n_m.get(motor))
             self.step(rec.commands)
 

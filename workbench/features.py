@@ -10,9 +10,11 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal, Sequence
+from typing import TYPE_CHECKING, Literal, Sequence, get_args
 
 import numpy as np
+
+from workbench.errors import ConfigError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -82,7 +84,8 @@ assert len(FEATURE_COLUMNS) == 45 and len(set(FEATURE_COLUMNS)) == 45
 #: How tau enters the learning: "zscore", standardized within each trial (`normalize_tau`, the iCub code), or
 #: "counts", as recorded.
 TauNormalization = Literal["zscore", "counts"]
-TAU_NORMALIZATIONS: tuple[str, ...] = ("zscore", "counts")
+TAU_NORMALIZATIONS: tuple[str, ...] = get_args(TauNormalization)
+_TAU_SET = frozenset(TAU)
 
 
 def normalize_tau(counts) -> np.ndarray:
@@ -98,24 +101,22 @@ def normalize_tau(counts) -> np.ndarray:
     return np.divide(centred, std, out=np.zeros_like(centred), where=std > 0)
 
 
-def feature_rows(X, columns: Sequence[str], *, tau: str = "zscore") -> np.ndarray:
+def feature_rows(X, columns: Sequence[str], *, tau: TauNormalization = "zscore") -> np.ndarray:
     """Feature rows (shape (n, len(columns))) as the learning sees them: the tau block normalized per trial
     (`tau="zscore"`) or left in counts ("counts"). A column list that holds tau holds all 24 of its taxels."""
     if tau not in TAU_NORMALIZATIONS:
-        raise ValueError(f"tau normalization {tau!r}; expected one of {', '.join(TAU_NORMALIZATIONS)}")
+        raise ConfigError(f"tau normalization {tau!r}; expected one of {', '.join(TAU_NORMALIZATIONS)}")
     X = np.array(X, dtype=float, ndmin=2)
     index = [i for i, c in enumerate(columns) if c in _TAU_SET]
     if index and tau == "zscore":
         if len(index) != len(TAU):
-            raise ValueError(f"{len(index)} of the {len(TAU)} tau columns; the per-trial normalization needs all")
+            raise ConfigError(f"{len(index)} of the {len(TAU)} tau columns; the per-trial normalization needs all")
         X[:, index] = normalize_tau(X[:, index])
     return X
 
 
-def feature_matrix(frame: "pd.DataFrame", feature_set: str, *, tau: str = "zscore") -> np.ndarray:
+def feature_matrix(frame: "pd.DataFrame", feature_set: str, *, tau: TauNormalization = "zscore") -> np.ndarray:
     """A feature set's matrix (trials x features) from a dataset's rows, as the learning sees it."""
     columns = FEATURE_SETS[feature_set]
     return feature_rows(frame[list(columns)].to_numpy(dtype=float), columns, tau=tau)
 
-
-_TAU_SET = frozenset(TAU)

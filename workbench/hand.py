@@ -318,8 +318,9 @@ class Hand:
         self.position_targets = {m: 0.0 for m in MOTORS if m not in VOLTAGE_MOTORS}
         self._spring_targets = [0.0] * len(self._spring_joints)
         self._targets_dirty = True
-        # tendon-coupled motors with a torque limit: (motor, limit, [(index into the tendon joints, ratio)])
-        self._torque_limits: list[tuple[str, float, list[tuple[int, float]]]] = []
+        # tendon-coupled motors with a torque limit: (motor, limit, [(index into the tendon joints, ratio)],
+        # sum of the squared ratios)
+        self._torque_limits: list[tuple[str, float, list[tuple[int, float]], float]] = []
         self._stalled_at: dict[str, float] = {}  # a torque-limited motor's angle at the last physics step
 
     # -- setup -----------------------------------------------------------------------------------------------
@@ -383,11 +384,11 @@ class Hand:
             if not (math.isfinite(torque_n_m) and torque_n_m > 0):
                 raise ConfigError.out_of_range("torque_n_m", torque_n_m, "a finite value > 0 (N m), or None")
             joints = [(i, r) for i, (m, r) in enumerate(self._spring_coupling) if m == motor]
-            self._torque_limits.append((motor, float(torque_n_m), joints))
+            self._torque_limits.append((motor, float(torque_n_m), joints, sum(r * r for _, r in joints)))
 
     def torque_limits(self) -> dict[str, float]:
         """The tendon-coupled motors' torque bounds now in force (motor -> N m)."""
-        return {motor: limit for motor, limit, _ in self._torque_limits}
+        return {entry[0]: entry[1] for entry in self._torque_limits}
 
     def set_position(self, motor: str, q_rad: float) -> None:
         """Position target of a position-controlled motor (motor angle, rad), clipped to its range.
@@ -463,9 +464,8 @@ class Hand:
         if self._torque_limits:
             # a torque-limited motor: where its tendons' load sum_j r_j k (r_j q_m - q_j) equals the bound
             targets = list(targets)
-            for motor, limit, joints in self._torque_limits:
+            for motor, limit, joints, r2 in self._torque_limits:
                 rq = sum(r * springs[i][0] for i, r in joints)
-                r2 = sum(r * r for _, r in joints)
                 q_m = min(max(self.position_targets[motor], (rq - limit / k) / r2), (rq + limit / k) / r2)
                 for i, r in joints:
                     targets[i] = q_m * r
