@@ -186,3 +186,36 @@ def test_a_pinch_is_antipodal_when_the_touch_line_lies_in_both_friction_cones():
     top = (_cp((-0.03, 0, 0), (0, 0, -1)), _cp((0.03, 0, 0), (-1, 0, 0)))
     assert not pinch_is_antipodal(top, 0.9)
     assert not pinch_is_antipodal((_cp((0, 0, 0), (1, 0, 0)), _cp((0, 0, 0), (-1, 0, 0))), 1.0)
+
+
+def test_a_pinch_on_the_cones_edge_holds_no_load_but_not_the_objects_weight():
+    import math
+
+    from workbench.env import pinch_is_antipodal
+
+    def across(tilt_deg, width=0.073):  # opposed faces (normals along x), the touches offset sideways (y)
+        dy = width * math.tan(math.radians(tilt_deg))
+        return (_cp((-width / 2, -dy / 2, 0), (1, 0, 0)), _cp((width / 2, dy / 2, 0), (-1, 0, 0)))
+
+    # the gelatin box: mu 0.3 (cone 16.7 deg), 0.95 N, 4 N grip. At 15.5 deg each fingertip's tangential load is
+    # 4 sin(15.5) = 1.07 N across and 0.48 N up: 1.17 N > 0.3 x 4 cos(15.5) = 1.16 N, so it slides once let go
+    assert pinch_is_antipodal(across(15.5), 0.3)
+    assert not pinch_is_antipodal(across(15.5), 0.3, grip_n=4.0, weight_n=0.95)
+    assert pinch_is_antipodal(across(10.0), 0.3, grip_n=4.0, weight_n=0.95)  # 0.83 N against 1.18 N
+    # squared faces: the weight alone must fit the cone, 0.48 N <= 1.2 N at 4 N, not at 1 N
+    assert pinch_is_antipodal(across(0.0), 0.3, grip_n=4.0, weight_n=0.95)
+    assert not pinch_is_antipodal(across(0.0), 0.3, grip_n=1.0, weight_n=0.95)
+    # no weight: the condition is Nguyen's, whatever the grip
+    assert pinch_is_antipodal(across(16.0), 0.3, grip_n=4.0, weight_n=0.0)
+
+
+def test_the_penetration_of_a_pressed_fingertip_balances_the_densified_contact_spring():
+    from workbench.world import SoftnessConfig
+
+    cfg = SoftnessConfig()
+    assert cfg.penetration_m(4.0, 2.0e5, 0.07) == 4.0 / 2.0e5  # rigid: the linear spring
+    assert cfg.penetration_m(0.0, 600.0, 0.072) == 0.0
+    depth = cfg.penetration_m(4.0, 600.0, 0.072)  # the sponge at the 4 N grip
+    delta_d = cfg.densification_strain * 0.072 / 2
+    assert 600.0 * (1 + (depth / delta_d) ** 2) * depth == pytest.approx(4.0, rel=1e-9)
+    assert 0.004 < depth < 4.0 / 600.0  # densified: shallower than the linear spring's 6.7 mm

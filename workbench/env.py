@@ -52,6 +52,9 @@ HANG_M = 0.002
 PREVIEW_STEP_RAD = 0.008
 #: The preview first closes in steps of this (rad, 2.6 mm of fingertip travel: less than any object's width).
 PREVIEW_COARSE_STEP_RAD = 0.04
+#: A presentation's rank in the operator's search (`HandEnv.clear_of_hand`): no fit; only the two fingertips
+#: reach the object; and its pinch is antipodal; and the pinch also carries the object's weight.
+NO_FIT, FITS, ANTIPODAL, CARRIES_WEIGHT = 0, 1, 2, 3
 #: Ground-truth object positions kept for `info()["recent_object_positions_m"]` (control ticks).
 RECENT_TICKS = 20
 
@@ -82,8 +85,17 @@ def level_orientation(placement: Placement, thumb_pad_m: np.ndarray, middle_pad_
     return tuple(float(v) for v in (Rotation.from_euler("z", placement.yaw_rad) * Rotation.from_matrix(frame)).as_quat())
 
 
-def pinch_is_antipodal(touches: Sequence[tuple], friction: float) -> bool:
-    """Whether a two-finger pinch can hold: the line between its two touch points lies inside both friction cones.
+def square_orientation(thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tuple:
+    """The pinch frame of the pads closed on the object (xyzw): the object's pinch axis on the line between the
+    pads as they meet it, local z up; no roll, pitch or yaw (a box's faces square to the fingertips)."""
+    from scipy.spatial.transform import Rotation
+
+    return tuple(float(v) for v in Rotation.from_matrix(pinch_frame(thumb_pad_m, middle_pad_m)).as_quat())
+
+
+def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: float = 1.0,
+                       weight_n: float = 0.0) -> bool:
+    """Whether a two-finger pinch can hold: each fingertip's push lies inside its friction cone.
 
     Two soft fingers hold an object against small loads only if the line joining their contacts lies within
     the friction cone (half-angle atan(mu)) at each (Nguyen 1988, "Constructing force-closure grasps", IJRR
@@ -91,11 +103,19 @@ def pinch_is_antipodal(touches: Sequence[tuple], friction: float) -> bool:
     normal tilted past atan(mu) and squeezes the object out of the pinch: the rubber duck pinched above its
     belly's widest section was dropped in 4 of 20 trials of each condition that way (docs/holding.md).
 
+    With `weight_n` > 0 the pinch must also carry the object's weight once the operator lets go: each fingertip
+    pushes `grip_n` along the touch line and carries half the weight (straight up, world z; the two equal,
+    symmetric covers share the tangential load equally), and that sum must lie inside its cone. A pinch on the
+    cone's edge holds with no load and slides under the weight (the gelatin box pinched with one fingertip on
+    its rounded edge, docs/holding.md); with `weight_n` = 0 this is Nguyen's condition alone.
+
     Args:
         touches: the thumb's and the middle fingertip's closest points to the object, as PyBullet's
             `getClosestPoints(object, hand, ...)` returns them (positionOnB [6] on the fingertip,
             contactNormalOnB [7] pointing from the fingertip toward the object: the direction it pushes).
         friction: the effective friction coefficient of the fingertip against the object.
+        grip_n: the normal force each fingertip presses with when the pinch carries the weight (N).
+        weight_n: the object's weight (N).
     """
     (thumb_cp, middle_cp) = touches
     line = np.asarray(middle_cp[6], float) - np.asarray(thumb_cp[6], float)
@@ -103,9 +123,12 @@ def pinch_is_antipodal(touches: Sequence[tuple], friction: float) -> bool:
     if length < 1e-9:
         return False
     line /= length
+    lift = np.array([0.0, 0.0, 0.5 * weight_n])
     cos_cone = math.cos(math.atan(friction))
-    return (float(np.asarray(thumb_cp[7], float) @ line) >= cos_cone
-            and float(-(np.asarray(middle_cp[7], float) @ line)) >= cos_cone)
+    for push, cp in ((grip_n * line + lift, thumb_cp), (-grip_n * line + lift, middle_cp)):
+        if float(np.asarray(cp[7], float) @ push) < cos_cone * float(np.linalg.norm(push)):
+            return False
+    return True
 
 
 class PhysicsDiverged(SimulationError):
@@ -256,12 +279,14 @@ class HandEnv:
         w.step(1)
         opened = w.time_s
         thumb_pad, middle_pad = self.pad_points()
+        closed = self.closed_pads(spec.grasp_width_m)
         self.placement = draw_placement(self.rng, thumb_pad_m=thumb_pad, middle_pad_m=middle_pad,
                                         grasp_width_m=spec.grasp_width_m, config=self.config.operator,
-                                        pinch_centre_m=self.pinch_centre(spec.grasp_width_m))
+                                        pinch_centre_m=(closed[0] + closed[1]) / 2.0)
         w.add_object(spec, position_m=self.placement.position_m, orientation_xyzw=self.placement.orientation_xyzw)
         held, move = self.clear_of_hand(np.array(self.placement.position_m), self.placement.orientation_xyzw,
-                                        level_xyzw=level_orientation(self.placement, thumb_pad, middle_pad))
+                                        level_xyzw=level_orientation(self.placement, thumb_pad, middle_pad),
+                                        square_xyzw=square_orientation(*closed))
         w.hold_object(*held, max_force_n=spec.mass_kg * self.config.world.physics.gravity_m_s2
                       + self.config.protocol.operator_grip_n)
         w.step(1)
@@ -470,9 +495,14 @@ class HandEnv:
         return max(0.0, min((cp[8] for cp in cps), default=math.inf))
 
     def pinch_centre(self, width_m: float) -> np.ndarray:
-        """Where the thumb and middle pads meet an object of this width (world, m): their midpoint with both
-        proximal joints closed (kinematically, in PREVIEW_STEP_RAD steps) until the pads are `width_m` apart.
-        The hand is put back in its open pose."""
+        """Where the thumb and middle pads meet an object of this width (world, m): the midpoint of
+        `closed_pads`."""
+        thumb, middle = self.closed_pads(width_m)
+        return (thumb + middle) / 2.0
+
+    def closed_pads(self, width_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """The thumb's and middle's pad points (world, m) with both proximal joints closed (kinematically, in
+        PREVIEW_STEP_RAD steps) until the pads are `width_m` apart. The hand is put back in its open pose."""
         hand = self.world.hand
         pose = dict(OPEN_POSE)
         for i in range(400):
@@ -487,10 +517,10 @@ class HandEnv:
                 for m in ("thumb_proximal", "middle_proximal"):
                     hand.reset_motor(m, pose[m])
         hand.reset(OPEN_POSE)
-        return (thumb + middle) / 2.0
+        return thumb, middle
 
-    def clear_of_hand(self, position: np.ndarray, orientation_xyzw,
-                      level_xyzw=None) -> tuple[tuple[np.ndarray, tuple], float]:
+    def clear_of_hand(self, position: np.ndarray, orientation_xyzw, level_xyzw=None,
+                      square_xyzw=None) -> tuple[tuple[np.ndarray, tuple], float]:
         """Present the object so that only the thumb and middle fingertips will reach it.
 
         The operator holds the object between the fingertips, not against the palm or the phalanges. A
@@ -498,18 +528,25 @@ class HandEnv:
         kinematically: thumb and middle proximal joints close, each on its own, until its fingertip touches the
         object (the approach stops the finger there); then every hand link other than the two fingertips must
         clear the object (else a phalanx meets it first and blocks the fingertip), and the object's centre must
-        hang at least HANG_M below the line through the two touch points. Among such presentations the
-        operator wants one whose pinch is antipodal (`pinch_is_antipodal`: the touch line inside both friction
-        cones; `presentation_antipodal` says whether one was found). If the drawn orientation and its turns
-        give none, the operator levels the object (`level_xyzw`: the drawn yaw without its roll and pitch,
-        as a person straightens a thin sponge whose tilt put a fingertip over its edge) and tries again; only
-        when that gives none either does it take the smallest fitting move (a thin box pinched near its
-        corner by fingertips at different heights). The operator tries the drawn
-        orientation and the same turned by +-90 deg about the pinch axis, moving the object out, perpendicular
-        to the pinch axis (mostly down, away from the palm), in 1 mm steps up to 40 mm, and takes the
-        presentation that needs the smallest move: a tall can is then held lying under the fingers, not through
-        the palm, and large boxes are pinched near an edge, as a person hands them over. The hand is put back
-        in its open pose afterwards.
+        hang at least HANG_M below the line through the two touch points.
+
+        The operator tries an orientation and the same turned by +-90 deg about the pinch axis, moving the object
+        out, perpendicular to the pinch axis (mostly down, away from the palm), in 1 mm steps up to 40 mm, and
+        stops each at the smallest move whose pinch is antipodal (`pinch_is_antipodal`: the touch line inside
+        both friction cones; `presentation_antipodal` says whether the presentation is); moved further, an
+        object is pinched nearer its edge (a tall can is held lying under the fingers, not through the palm,
+        and large boxes are pinched near an edge, as a person hands them over). Of these it wants one whose
+        pinch also carries the object's weight: previewed pressed as deep as the stabilization grip presses the
+        fingertips in (`SoftnessConfig.penetration_m`: 5 mm in the sponge, 0.02 mm in a rigid box), each
+        fingertip pushing the grip along the touch line plus half the weight up inside its cone. The
+        orientations, in turn until one carries the weight: the drawn one; levelled (`level_xyzw`: the drawn
+        yaw without its roll and pitch, as a person straightens a thin sponge whose tilt put a fingertip over
+        its edge); squared (`square_xyzw`: the object's pinch axis on the line between the pads as they close
+        to its width, no roll, pitch or yaw, as a person hands a slippery box over with its faces square to
+        the fingertips: the drawn yaw alone, up to 15 deg, tilts the touch line past the gelatin box's 16.7 deg
+        cone). Without one that carries the weight it takes an antipodal pinch (the drawn orientation first,
+        then the smallest move); without that, the smallest move that fits (a thin box pinched near its corner
+        by fingertips at different heights). The hand is put back in its open pose afterwards.
 
         The preview used to close both fingers until the two pad points were the object's width apart; the
         fingertips' rounded covers then sank 5-10 mm into the object and the middle phalanx overlapped it, so
@@ -534,12 +571,13 @@ class HandEnv:
         def near(link: int, gap_m: float) -> bool:
             return bool(p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c))
 
-        def fits() -> bool:
-            """Preview the approach at the object's current pose: both fingertips touch, nothing else does."""
+        def fits() -> int:
+            """Preview the approach at the object's current pose: both fingertips touch, nothing else does.
+            Returns the presentation's rank: NO_FIT, FITS, ANTIPODAL or CARRIES_WEIGHT."""
             pose = dict(OPEN_POSE)
             hand.reset(pose)
             if any(near(hand.fingertip_links[f], 0.001) for f in PINCH_FINGERS):
-                return False  # handed between the open fingertips, not against one (it would start pressed)
+                return NO_FIT  # handed between the open fingertips, not against one (it would start pressed)
             for f in PINCH_FINGERS:
                 motor, tip = f"{f}_proximal", hand.fingertip_links[f]
                 hi = hand.motor_limits[motor][1]
@@ -549,11 +587,11 @@ class HandEnv:
                         hand.reset(pose)
                     while not near(tip, 0.0):
                         if pose[motor] >= hi:
-                            return False  # this fingertip closes past the object
+                            return NO_FIT  # this fingertip closes past the object
                         pose[motor] = min(hi, pose[motor] + step)
                         hand.reset_motor(motor, pose[motor])
             if any(near(j, 0.001) for j in others):
-                return False
+                return NO_FIT
             # the object must hang from the pinch: its centre (its centre of mass, uniform primitives) at least
             # HANG_M below the line through the two touch points, else it balances on the fingertips and
             # topples about the pinch axis (the wood cube, pinched below its centre)
@@ -561,33 +599,58 @@ class HandEnv:
                                               physicsClientId=c), key=lambda cp: cp[8]) for f in PINCH_FINGERS]
             touch_z = [cp[5][2] for cp in touches]
             if w.object_pose()[0][2] > float(np.mean(touch_z)) - HANG_M:
-                return False
-            return "antipodal" if pinch_is_antipodal(touches, self.spec.friction) else True
+                return NO_FIT
+            if not pinch_is_antipodal(touches, self.spec.friction):
+                return FITS
+            # pressed: each fingertip closed on until it sinks as deep as the stabilization grip presses it (a
+            # soft object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then
+            # turns toward its top or bottom face: the sponge squeezed out over its 14 mm edge)
+            pressed = []
+            for f in PINCH_FINGERS:
+                motor, tip = f"{f}_proximal", hand.fingertip_links[f]
+                deepest = touches[PINCH_FINGERS.index(f)]
+                while -deepest[8] < depth_m and pose[motor] < hand.motor_limits[motor][1]:
+                    pose[motor] = min(hand.motor_limits[motor][1], pose[motor] + PREVIEW_STEP_RAD)
+                    hand.reset_motor(motor, pose[motor])
+                    cps = p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=tip, physicsClientId=c)
+                    if not cps:
+                        return ANTIPODAL  # the pressed fingertip passes the object: it would slide off it
+                    deepest = min(cps, key=lambda cp: cp[8])
+                pressed.append(deepest)
+            if pinch_is_antipodal(pressed, self.spec.friction, grip_n=grip_n, weight_n=weight_n):
+                return CARRIES_WEIGHT
+            return ANTIPODAL
 
-        # the smallest move whose pinch is antipodal; if none is, the smallest move that fits at all
-        best, fallback = None, None
-        tries = [(orientation_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
-        if level_xyzw is not None:
-            tries += [(level_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
-        for i, (drawn, turn) in enumerate(tries):
-            if i == 3 and best is not None:
-                break  # levelled only when the drawn orientation gives no antipodal pinch
+        # per orientation, the smallest move that gives an antipodal pinch (else the smallest that fits); among
+        # those the highest rank (CARRIES_WEIGHT > ANTIPODAL > FITS), then a drawn orientation before a levelled
+        # one before a squared one, then the smallest move
+        grip_n = self.config.protocol.grip_init_n
+        weight_n = self.spec.mass_kg * self.config.world.physics.gravity_m_s2
+        depth_m = self.config.world.softness.penetration_m(grip_n, self.spec.contact_stiffness_n_per_m,
+                                                           self.spec.grasp_width_m)
+        best = None  # (sort key, position, orientation)
+        tries = [(0, orientation_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
+        for group, xyzw in ((1, level_xyzw), (2, square_xyzw)):
+            if xyzw is not None:
+                tries += [(group, xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
+        for group, drawn, turn in tries:
+            if group and best is not None and best[0][0] == -CARRIES_WEIGHT and best[0][1] < group:
+                break  # levelled, then squared, only when what came before gives no pinch that carries the weight
             orn = tuple((Rotation.from_rotvec(turn * axis) * Rotation.from_quat(drawn)).as_quat())
             for k in range(41):
-                if best is not None and k >= best[0]:
+                if best is not None and best[0][0] == -CARRIES_WEIGHT and k >= best[0][2]:
                     break
                 pos = position + 0.001 * k * out
                 w.set_object_kinematic(pos.tolist(), orn)
                 w.detect_collisions()
-                fit = fits()
-                if fit == "antipodal":
-                    best = (k, pos, orn)
-                    break
-                if fit and (fallback is None or (k < fallback[0] and fallback[3] == (i >= 3))):
-                    fallback = (k, pos, orn, i >= 3)  # a drawn orientation's fit before any levelled one
-        self.presentation_antipodal = best is not None
-        best = best or fallback
+                rank = fits()
+                key = (-rank, group, k)
+                if rank and (best is None or key < best[0]):
+                    best = (key, pos, orn)
+                if rank >= ANTIPODAL:
+                    break  # this orientation's smallest antipodal move: moved further, it is pinched nearer an edge
+        self.presentation_antipodal = best is not None and -best[0][0] >= ANTIPODAL
         hand.reset(OPEN_POSE)
         if best is None:
             return (position + 0.04 * out, tuple(orientation_xyzw)), math.nan
-        return (best[1], best[2]), 0.001 * best[0]
+        return (best[1], best[2]), 0.001 * best[0][2]

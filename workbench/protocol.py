@@ -37,7 +37,7 @@ from workbench.stable_grasp import OUTPUT_MOTORS, StableGraspModel
 from workbench.trial_config import ProtocolConfig, TrialConfig
 
 #: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 
 WRAP_FINGERS = ("index", "ring", "little")
 # the wrap's tendon-coupled joints -> their coupling ratio (joint angle per motor angle)
@@ -357,15 +357,17 @@ class ScriptedProtocol:
         self.alpha_target, self.theta_target = alpha_target, theta_target
 
     def stabilize(self) -> None:
-        """Phase 4: the references move from their contact values to the targets (minimum jerk), the grip rises
-        to the stabilization grip; the operator lets go. Reads Theta_grasp_init."""
+        """Phase 4: the grip rises to the stabilization grip; the operator lets go; then the references move from
+        their contact values to the targets (minimum jerk). Reads Theta_grasp_init."""
         pc, w = self.pc, self.env
         alpha_contact, theta_np_contact = self._contact
         alpha_target, theta_target = self.alpha_target, self.theta_target
         self.phase = "stabilize"
         t0 = w.time_s
         while w.time_s - t0 < pc.stabilize_s - 1e-9:
-            a = min_jerk(w.time_s - t0, pc.reference_move_s)
+            # the references move once the operator has let go: moved against the operator's hold, the
+            # fingertips slide over the held object instead of carrying it
+            a = min_jerk(w.time_s - t0 - pc.release_after_s, pc.reference_move_s)
             for m in OUTPUT_MOTORS:
                 self.command(m, theta_np_contact[m] + a * (theta_target[m] - theta_np_contact[m]))
             s = self.sense()

@@ -44,8 +44,13 @@ class ProtocolConfig:
         release_after_s: the operator lets go this long after both fingertips first touch, once the grip is
             closing on the object (s).
         grip_ramp_s: time to raise the grip from the touch force to the stabilization grip (s).
-        stabilize_s: duration of the stabilization phase (s).
-        reference_move_s: duration of the minimum-jerk moves of alpha_o^r and Theta_np (s).
+        stabilize_s: duration of the stabilization phase (s): the operator's hold (`release_after_s`), the
+            references' move (`reference_move_s`), and 0.5 s for the object to settle before Theta_grasp_init
+            is read (the iCub code stabilizes for 4 s, METHOD.md).
+        reference_move_s: duration of the minimum-jerk moves of alpha_o^r and Theta_np (s), which begin once
+            the operator has let go: moved while the operator still held the object, the fingertips slid over
+            it instead of carrying it, to where the touch line left the friction cone (the rubber duck, the
+            strawberry: dropped in the stabilized condition on placements the benchmark held, docs/holding.md).
         squeeze_ramp_s: time to raise the grip to the squeeze value (s).
         squeeze_wait_s: the paper's wait before reading the taxels (s).
         tau_window_s: tau is the mean of the thumb's and middle's taxel reads over this window, which follows
@@ -110,7 +115,7 @@ class ProtocolConfig:
     operator_grip_n: float = 3.0
     release_after_s: float = 0.4
     grip_ramp_s: float = 0.3
-    stabilize_s: float = 1.5
+    stabilize_s: float = 1.9
     reference_move_s: float = 1.0
     squeeze_ramp_s: float = 0.3
     squeeze_wait_s: float = 3.0

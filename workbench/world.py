@@ -87,6 +87,18 @@ class SoftnessConfig:
         if not 0 < self.densification_strain <= 1:
             raise ConfigError.out_of_range("densification_strain", self.densification_strain, "in (0, 1]")
 
+    def penetration_m(self, force_n: float, stiffness_n_per_m: float, grasp_width_m: float) -> float:
+        """How deep (m) a fingertip pressing with `force_n` sinks into an object of this catalog stiffness, at
+        equilibrium: force = k(delta) * delta with the densified k of a soft object, k0 * delta for a rigid one."""
+        if force_n <= 0:
+            return 0.0
+        if stiffness_n_per_m > self.rigid_above_n_per_m:
+            return force_n / stiffness_n_per_m
+        delta_d = self.densification_strain * grasp_width_m / 2.0
+        # k0 delta^3 / delta_d^2 + k0 delta - force = 0: increasing in delta, one real root
+        roots = np.roots([stiffness_n_per_m / delta_d ** 2, 0.0, stiffness_n_per_m, -force_n])
+        return float(max(r.real for r in roots if abs(r.imag) < 1e-12))
+
 
 @dataclass(frozen=True)
 class WorldConfig:
