@@ -121,3 +121,24 @@ def test_the_duck_is_handed_over_with_an_antipodal_pinch_and_held(k):
     assert r.status == "ok", r.message
     assert r.extras["presentation_antipodal"] == 1.0
 
+
+
+def test_the_presentation_orientations_share_one_composition():
+    from scipy.spatial.transform import Rotation
+
+    from workbench.operator import Placement, level_orientation, pinch_frame, presentation_orientation, \
+        square_orientation
+
+    thumb, middle = np.array([0.01, -0.03, 0.2]), np.array([0.05, 0.02, 0.21])
+    frame = pinch_frame(thumb, middle)
+    yaw, roll, pitch = 0.2, -0.3, 0.1
+    # squared: the object's axes are the pinch frame's
+    np.testing.assert_allclose(Rotation.from_quat(square_orientation(thumb, middle)).as_matrix(), frame, atol=1e-12)
+    # levelled: the frame turned by the drawn yaw about world up, the drawn roll and pitch dropped
+    placement = Placement(0.0, 0.0, 0.0, roll, pitch, yaw, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    np.testing.assert_allclose(Rotation.from_quat(level_orientation(placement, thumb, middle)).as_matrix(),
+                               Rotation.from_euler("z", yaw).as_matrix() @ frame, atol=1e-12)
+    # drawn: a roll about the pinch axis leaves the object's x on the (turned) pinch axis
+    drawn = Rotation.from_quat(presentation_orientation(frame, yaw_rad=yaw, roll_rad=roll)).as_matrix()
+    np.testing.assert_allclose(drawn[:, 0], Rotation.from_euler("z", yaw).as_matrix() @ frame[:, 0], atol=1e-12)
+    assert abs(drawn[:, 2] @ (Rotation.from_euler("z", yaw).as_matrix() @ frame[:, 2]) - np.cos(roll)) < 1e-12

@@ -30,7 +30,7 @@ from workbench.errors import ConfigError, SimulationError
 from workbench.features import ENCODER_CHANNELS
 from workbench.hand import MOTORS, VOLTAGE_MOTORS
 from workbench.objects import open_catalog
-from workbench.operator import Placement, draw_placement, pinch_frame
+from workbench.operator import Placement, draw_placement, level_orientation, square_orientation
 from workbench.results import check_seed
 from workbench.trial_config import TrialConfig
 from workbench.world import HAND_BASE_ORIENTATION_XYZW, HAND_BASE_POSITION_M, World
@@ -74,23 +74,6 @@ class CommandRecord:
     holding: bool
     push_n: tuple[float, float, float] | None
     torque_limits_n_m: Mapping[str, float] = field(default_factory=dict)
-
-
-def level_orientation(placement: Placement, thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tuple:
-    """The placement's orientation without its roll and pitch (xyzw): the drawn yaw about the vertical applied
-    to the pinch frame, as `operator.draw_placement` composes it with both tilts zero."""
-    from scipy.spatial.transform import Rotation
-
-    frame = pinch_frame(thumb_pad_m, middle_pad_m)
-    return tuple(float(v) for v in (Rotation.from_euler("z", placement.yaw_rad) * Rotation.from_matrix(frame)).as_quat())
-
-
-def square_orientation(thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tuple:
-    """The pinch frame of the pads closed on the object (xyzw): the object's pinch axis on the line between the
-    pads as they meet it, local z up; no roll, pitch or yaw (a box's faces square to the fingertips)."""
-    from scipy.spatial.transform import Rotation
-
-    return tuple(float(v) for v in Rotation.from_matrix(pinch_frame(thumb_pad_m, middle_pad_m)).as_quat())
 
 
 def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: float = 1.0,

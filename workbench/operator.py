@@ -112,8 +112,31 @@ def draw_placement(rng: np.random.Generator, *, thumb_pad_m: np.ndarray, middle_
     pitch = np.radians(rng.uniform(-config.pitch_range_deg, config.pitch_range_deg))
     yaw = np.radians(rng.uniform(-config.yaw_range_deg, config.yaw_range_deg))
     position = centre + frame @ np.array([dx, dy, dz])
-    local = Rotation.from_euler("xyz", [roll, pitch, 0.0])
-    world = Rotation.from_euler("z", yaw) * Rotation.from_matrix(frame) * local
-    q = world.as_quat()
     return Placement(float(dx), float(dy), float(dz), float(roll), float(pitch), float(yaw),
-                     tuple(float(v) for v in position), tuple(float(v) for v in q))
+                     tuple(float(v) for v in position),
+                     presentation_orientation(frame, yaw_rad=yaw, roll_rad=roll, pitch_rad=pitch))
+
+
+def presentation_orientation(frame: np.ndarray, *, yaw_rad: float = 0.0, roll_rad: float = 0.0,
+                             pitch_rad: float = 0.0) -> tuple[float, float, float, float]:
+    """An object's orientation (xyzw) in a pinch frame: its local x on the frame's pinch axis and local z up,
+    rolled about the pinch axis and pitched, then turned by the yaw about world up. The one composition of
+    `draw_placement`, `level_orientation` (the drawn yaw alone) and `square_orientation` (no turn at all)."""
+    world = Rotation.from_matrix(frame)
+    if yaw_rad:  # a zero turn is left out, not composed: composing the identity changes the quaternion's last bits
+        world = Rotation.from_euler("z", yaw_rad) * world
+    if roll_rad or pitch_rad:
+        world = world * Rotation.from_euler("xyz", [roll_rad, pitch_rad, 0.0])
+    return tuple(float(v) for v in world.as_quat())
+
+
+def level_orientation(placement: Placement, thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tuple:
+    """The placement's orientation without its roll and pitch (xyzw): the drawn yaw about the vertical applied
+    to the pinch frame of the open pads."""
+    return presentation_orientation(pinch_frame(thumb_pad_m, middle_pad_m), yaw_rad=placement.yaw_rad)
+
+
+def square_orientation(thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tuple:
+    """The pinch frame of the pads closed on the object (xyzw): the object's pinch axis on the line between the
+    pads as they meet it, local z up; no roll, pitch or yaw (a box's faces square to the fingertips)."""
+    return presentation_orientation(pinch_frame(thumb_pad_m, middle_pad_m))
