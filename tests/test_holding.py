@@ -142,3 +142,26 @@ def test_the_presentation_orientations_share_one_composition():
     drawn = Rotation.from_quat(presentation_orientation(frame, yaw_rad=yaw, roll_rad=roll)).as_matrix()
     np.testing.assert_allclose(drawn[:, 0], Rotation.from_euler("z", yaw).as_matrix() @ frame[:, 0], atol=1e-12)
     assert abs(drawn[:, 2] @ (Rotation.from_euler("z", yaw).as_matrix() @ frame[:, 2]) - np.cos(roll)) < 1e-12
+
+
+@pytest.mark.slow
+def test_the_presentation_orientations_keep_their_bits():
+    """The datasets of protocol 7 were collected with these compositions written out; composing an identity turn
+    instead changes a quaternion's last bits (and so a presentation), so a zero turn is left out."""
+    from scipy.spatial.transform import Rotation
+
+    from workbench.operator import Placement, level_orientation, pinch_frame, presentation_orientation, \
+        square_orientation
+
+    rng = np.random.default_rng(20000)
+    for _ in range(20000):
+        thumb, middle = rng.normal(size=3), rng.normal(size=3)
+        yaw, roll, pitch = rng.uniform(-0.3, 0.3, 3)
+        frame = pinch_frame(thumb, middle)
+        z, f = Rotation.from_euler("z", yaw), Rotation.from_matrix(frame)
+        local = Rotation.from_euler("xyz", [roll, pitch, 0.0])
+        assert presentation_orientation(frame, yaw_rad=yaw, roll_rad=roll, pitch_rad=pitch) == \
+            tuple(float(v) for v in (z * f * local).as_quat())
+        placement = Placement(0.0, 0.0, 0.0, roll, pitch, yaw, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+        assert level_orientation(placement, thumb, middle) == tuple(float(v) for v in (z * f).as_quat())
+        assert square_orientation(thumb, middle) == tuple(float(v) for v in f.as_quat())
