@@ -137,6 +137,8 @@ def test_two_tabs_share_the_scene_and_queue_their_trials(server, browser):
     ended = server.log(r"workbench serve: trial #\d+ tennis_ball, benchmark, seed [23] ")
     order = [int(re.search(r"seed (\d)", line).group(1)) for line in ended]
     assert order == [2, 3]  # one after the other, in the order asked
+    for page in (a, b):
+        page.close()
 
 
 def test_failed_trials_are_shown_and_the_server_stays_up(browser):
@@ -199,12 +201,15 @@ def test_a_tab_without_the_token_gets_a_prompt_and_no_controls(browser, tmp_path
         # the limits are stated, and a trial over them is refused by name (a trial at real time lasts seconds)
         page.get_by_text("Limits of this server: up to 1 trial waiting or running per tab").first.wait_for()
         choose(page, "condition", "benchmark")
+        choose(page, "speed", "real time (1x)")  # the first trial then runs for its 7 simulated seconds
         settle(page)
         assert page.evaluate(CLICK_JS, "Run trial")
         settle(page)
         assert page.evaluate(CLICK_JS, "Run trial")
+        # the refusal shows in the visible status; a hidden copy of the text (`.first` alone may pick it) is not it
         page.get_by_text(re.compile(r"Refused: this tab already has 1 trial waiting or running, the most one tab "
-                                    r"may have on this server \(--max-queued-per-tab 1\)")).first.wait_for()
+                                    r"may have on this server \(--max-queued-per-tab 1\)")).filter(visible=True) \
+            .first.wait_for()
         page.get_by_role("tab", name="Results").click()
         text_input(page, "dataset").fill("/etc/passwd")
         page.get_by_role("button", name="Evaluate").click()
