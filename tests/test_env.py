@@ -218,4 +218,6 @@ def test_the_penetration_of_a_pressed_fingertip_balances_the_densified_contact_s
     depth = cfg.penetration_m(4.0, 600.0, 0.072)  # the sponge at the 4 N grip
     delta_d = cfg.densification_strain * 0.072 / 2
     assert 600.0 * (1 + (depth / delta_d) ** 2) * depth == pytest.approx(4.0, rel=1e-9)
+    assert cfg.stiffness_n_per_m(depth, 600.0, 0.072) == 600.0 * (1 + (depth / delta_d) ** 2)  # the world's law
+    assert cfg.stiffness_n_per_m(-0.001, 600.0, 0.072) == 600.0  # apart: the catalog's spring
     assert 0.004 < depth < 4.0 / 600.0  # densified: shallower than the linear spring's 6.7 mm

@@ -165,3 +165,35 @@ def test_the_presentation_orientations_keep_their_bits():
         placement = Placement(0.0, 0.0, 0.0, roll, pitch, yaw, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
         assert level_orientation(placement, thumb, middle) == tuple(float(v) for v in (z * f).as_quat())
         assert square_orientation(thumb, middle) == tuple(float(v) for v in f.as_quat())
+@pytest.mark.parametrize("k", [2, 17])
+def test_the_sponge_is_handed_over_so_that_the_squeeze_presses_only_its_fingertips(k):
+    """Collection seed 0, benchmark trials 2 and 17 of protocol 7: the pinch was judged pressed as deep as the 4 N
+    grip presses (5.1 mm into the 600 N/m sponge); the thumb's middle phalanx then reached the sponge's top face,
+    pushed it where no force sensor sees, and the sponge dropped. The operator now judges the pinch pressed as deep
+    as the squeeze presses (6.5 mm), where no link but the two fingertips may touch it, and the sponge is held."""
+    env, _, pos, orn, _ = _presented("sponge", k)
+    try:
+        w, hand = env.world, env.hand
+        c, obj = w.client, w.object_body
+        spec = env.object_spec
+        depth = w.config.softness.penetration_m(env.config.protocol.grip_squeeze_n,
+                                                spec.contact_stiffness_n_per_m, spec.grasp_width_m)
+        assert depth > 0.006  # the sponge: a soft object's fingertips sink millimetres
+        w.set_object_kinematic(pos.tolist(), orn)
+        pose = dict(OPEN_POSE)
+        hand.reset(pose)
+        for f in PINCH_FINGERS:
+            tip, motor = hand.fingertip_links[f], f"{f}_proximal"
+            while max((-cp[8] for cp in p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=tip,
+                                                           physicsClientId=c)), default=-1.0) < depth:
+                assert pose[motor] < hand.motor_limits[motor][1], (k, f)
+                pose[motor] += 0.002
+                hand.reset(pose)
+        tips = {hand.fingertip_links[f] for f in PINCH_FINGERS}
+        touching = [name for name, j in hand.link_index.items() if j not in tips
+                    and p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=j, physicsClientId=c)]
+        assert not touching, (k, touching)
+    finally:
+        env.close()
+    r = run_trial("sponge", "benchmark", trial_seed(0, "sponge", k))
+    assert r.status == "ok", r.message

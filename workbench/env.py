@@ -477,12 +477,6 @@ class HandEnv:
                                  physicsClientId=w.client)
         return max(0.0, min((cp[8] for cp in cps), default=math.inf))
 
-    def pinch_centre(self, width_m: float) -> np.ndarray:
-        """Where the thumb and middle pads meet an object of this width (world, m): the midpoint of
-        `closed_pads`."""
-        thumb, middle = self.closed_pads(width_m)
-        return (thumb + middle) / 2.0
-
     def closed_pads(self, width_m: float) -> tuple[np.ndarray, np.ndarray]:
         """The thumb's and middle's pad points (world, m) with both proximal joints closed (kinematically, in
         PREVIEW_STEP_RAD steps) until the pads are `width_m` apart. The hand is put back in its open pose."""
@@ -519,9 +513,10 @@ class HandEnv:
         both friction cones; `presentation_antipodal` says whether the presentation is); moved further, an
         object is pinched nearer its edge (a tall can is held lying under the fingers, not through the palm,
         and large boxes are pinched near an edge, as a person hands them over). Of these it wants one whose
-        pinch also carries the object's weight: previewed pressed as deep as the stabilization grip presses the
-        fingertips in (`SoftnessConfig.penetration_m`: 5 mm in the sponge, 0.02 mm in a rigid box), each
-        fingertip pushing the grip along the touch line plus half the weight up inside its cone. The
+        pinch also carries the object's weight: previewed pressed as deep as the protocol's strongest grip, the
+        squeeze's, presses the fingertips in (`SoftnessConfig.penetration_m`: 6.5 mm in the sponge, 0.03 mm in a
+        rigid box), no other hand link touching the object there, each fingertip pushing the stabilization grip
+        along the touch line plus half the weight up inside its cone. The
         orientations, in turn until one carries the weight: the drawn one; levelled (`level_xyzw`: the drawn
         yaw without its roll and pitch, as a person straightens a thin sponge whose tilt put a fingertip over
         its edge); squared (`square_xyzw`: the object's pinch axis on the line between the pads as they close
@@ -585,9 +580,9 @@ class HandEnv:
                 return NO_FIT
             if not pinch_is_antipodal(touches, self.spec.friction):
                 return FITS
-            # pressed: each fingertip closed on until it sinks as deep as the stabilization grip presses it (a
-            # soft object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then
-            # turns toward its top or bottom face: the sponge squeezed out over its 14 mm edge)
+            # pressed: each fingertip closed on until it sinks as deep as the squeeze's grip presses it (a soft
+            # object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then turns
+            # toward its top or bottom face: the sponge squeezed out over its 14 mm edge)
             pressed = []
             for f in PINCH_FINGERS:
                 motor, tip = f"{f}_proximal", hand.fingertip_links[f]
@@ -600,6 +595,10 @@ class HandEnv:
                         return ANTIPODAL  # the pressed fingertip passes the object: it would slide off it
                     deepest = min(cps, key=lambda cp: cp[8])
                 pressed.append(deepest)
+            if any(near(j, 0.0) for j in others):
+                # a phalanx reaches the object once the fingertips have sunk in (the thumb's middle phalanx on the
+                # sponge's top face): it pushes the object where no force sensor sees it
+                return ANTIPODAL
             if pinch_is_antipodal(pressed, self.spec.friction, grip_n=grip_n, weight_n=weight_n):
                 return CARRIES_WEIGHT
             return ANTIPODAL
@@ -609,7 +608,10 @@ class HandEnv:
         # one before a squared one, then the smallest move
         grip_n = self.config.protocol.grip_init_n
         weight_n = self.spec.mass_kg * self.config.world.physics.gravity_m_s2
-        depth_m = self.config.world.softness.penetration_m(grip_n, self.spec.contact_stiffness_n_per_m,
+        # as deep as the squeeze presses: a pinch judged at the 4 N grip alone put the sponge's fingertips on its
+        # edges' rims, which the 6 N squeeze pressed over them (docs/holding.md)
+        depth_m = self.config.world.softness.penetration_m(self.config.protocol.grip_squeeze_n,
+                                                           self.spec.contact_stiffness_n_per_m,
                                                            self.spec.grasp_width_m)
         best = None  # (sort key, position, orientation)
         tries = [(0, orientation_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]

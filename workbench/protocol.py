@@ -37,7 +37,7 @@ from workbench.stable_grasp import OUTPUT_MOTORS, StableGraspModel
 from workbench.trial_config import ProtocolConfig, TrialConfig
 
 #: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
-PROTOCOL_VERSION = 7
+PROTOCOL_VERSION = 8
 
 WRAP_FINGERS = ("index", "ring", "little")
 # the wrap's tendon-coupled joints -> their coupling ratio (joint angle per motor angle)

@@ -87,14 +87,24 @@ class SoftnessConfig:
         if not 0 < self.densification_strain <= 1:
             raise ConfigError.out_of_range("densification_strain", self.densification_strain, "in (0, 1]")
 
+    def densification_depth_m(self, grasp_width_m: float) -> float:
+        """delta_d (m): the penetration at which a soft object of this pinch width has doubled its stiffness."""
+        return self.densification_strain * grasp_width_m / 2.0
+
+    def stiffness_n_per_m(self, depth_m: float, stiffness_n_per_m: float, grasp_width_m: float) -> float:
+        """k(delta) (N/m): the densified contact stiffness of a soft object of this catalog stiffness, at a
+        penetration depth (m; negative: apart)."""
+        return stiffness_n_per_m * (1.0 + (max(depth_m, 0.0) / self.densification_depth_m(grasp_width_m)) ** 2)
+
     def penetration_m(self, force_n: float, stiffness_n_per_m: float, grasp_width_m: float) -> float:
         """How deep (m) a fingertip pressing with `force_n` sinks into an object of this catalog stiffness, at
-        equilibrium: force = k(delta) * delta with the densified k of a soft object, k0 * delta for a rigid one."""
+        equilibrium: force = k(delta) * delta with the densified k of a soft object (`stiffness_n_per_m`),
+        k0 * delta for a rigid one."""
         if force_n <= 0:
             return 0.0
         if stiffness_n_per_m > self.rigid_above_n_per_m:
             return force_n / stiffness_n_per_m
-        delta_d = self.densification_strain * grasp_width_m / 2.0
+        delta_d = self.densification_depth_m(grasp_width_m)
         # k0 delta^3 / delta_d^2 + k0 delta - force = 0: increasing in delta, one real root
         roots = np.roots([stiffness_n_per_m / delta_d ** 2, 0.0, stiffness_n_per_m, -force_n])
         return float(max(r.real for r in roots if abs(r.imag) < 1e-12))
@@ -248,8 +258,7 @@ class World:
             return
         # the hand is the only other body: the object's contacts are the hand's
         depth = max((-cp[8] for cps in self.hand_object_contacts().values() for cp in cps), default=0.0)
-        delta_d = cfg.densification_strain * spec.grasp_width_m / 2.0
-        k = spec.contact_stiffness_n_per_m * (1.0 + (max(depth, 0.0) / delta_d) ** 2)
+        k = cfg.stiffness_n_per_m(depth, spec.contact_stiffness_n_per_m, spec.grasp_width_m)
         if abs(k - self._object_stiffness) > 0.02 * self._object_stiffness:
             p.changeDynamics(self.object_body, -1, contactStiffness=k,
                              contactDamping=spec.contact_damping_n_s_per_m, physicsClientId=self.client)
