@@ -146,13 +146,24 @@ def test_high_level_off_holds_both_fingertips_at_the_grip_strength():
 
 
 @pytest.mark.slow
-def test_position_pinch_presses_a_soft_object_less_than_the_force_loops():
-    # without force feedback the closure that presses a rigid object with the grip sinks into the sponge
-    force = run_trial("sponge", "stabilized", seed=3)
-    position = run_trial("sponge", "stabilized", seed=3, config=TrialConfig(protocol=ProtocolConfig(pinch="position")))
-    assert force.ok and position.ok
-    assert force.extras["f_thumb_squeezed_n"] == pytest.approx(6.0, abs=0.8)
-    assert position.extras["f_thumb_squeezed_n"] < force.extras["f_thumb_squeezed_n"] - 1.0
+@pytest.mark.slow
+def test_without_the_force_loops_the_squeeze_force_follows_the_objects_stiffness():
+    """The position pinch closes the fingers by the angle that presses with the grip through the cover and the
+    tendons (`closure_rad`): the rigid wood cube is pressed harder than that, the soft sponge, into which the
+    fingertips sink, less; the force loops press both with the grip. Means of the thumb's force estimate at the
+    end of the squeeze over seeds 0-2 (measured on protocol 8: 8.0 against 5.3 N without the loops, 6.2 and 6.1 N
+    with them). One trial each, as before, was not enough: over seeds 0-5 the sponge's difference between the
+    two pinches ranged from -1.2 to +1.7 N."""
+    position = TrialConfig(protocol=ProtocolConfig(pinch="position"))
+
+    def squeezed(key: str, config: TrialConfig | None = None) -> float:
+        trials = [run_trial(key, "stabilized", seed=s, config=config) for s in range(3)]
+        assert all(t.ok for t in trials), [t.message for t in trials]
+        return float(np.mean([t.extras["f_thumb_squeezed_n"] for t in trials]))
+
+    assert squeezed("wood_cube", position) > squeezed("sponge", position) + 1.5
+    for key in ("wood_cube", "sponge"):
+        assert squeezed(key) == pytest.approx(6.0, abs=0.8)
 
 
 @pytest.mark.slow
