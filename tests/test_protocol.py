@@ -146,7 +146,6 @@ def test_high_level_off_holds_both_fingertips_at_the_grip_strength():
 
 
 @pytest.mark.slow
-@pytest.mark.slow
 def test_without_the_force_loops_the_squeeze_force_follows_the_objects_stiffness():
     """The position pinch closes the fingers by the angle that presses with the grip through the cover and the
     tendons (`closure_rad`): the rigid wood cube is pressed harder than that, the soft sponge, into which the
