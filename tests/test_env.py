@@ -221,3 +221,31 @@ def test_the_penetration_of_a_pressed_fingertip_balances_the_densified_contact_s
     assert cfg.stiffness_n_per_m(depth, 600.0, 0.072) == 600.0 * (1 + (depth / delta_d) ** 2)  # the world's law
     assert cfg.stiffness_n_per_m(-0.001, 600.0, 0.072) == 600.0  # apart: the catalog's spring
     assert 0.004 < depth < 4.0 / 600.0  # densified: shallower than the linear spring's 6.7 mm
+
+
+@pytest.mark.slow
+def test_a_physics_step_at_which_the_explicit_tendons_diverge_fails_the_trial_and_names_the_joint():
+    """The tendon springs and the motors' back-EMF are explicit torques, stable for the default hand at 2 ms,
+    divergent at 2.1 ms; there the ring and little joints flip between PyBullet's +-100 rad/s clamps at every step
+    while the object may still look held (58 of 400 such trials were recorded ok at 2.5 ms before this check).
+    The step stops them with a reason instead of recording that trial as a grasp."""
+    import re
+    from dataclasses import replace
+
+    from workbench.env import HAND_OSCILLATION_RAD_S, PhysicsDiverged
+
+    cfg = TrialConfig()
+    wide = replace(cfg, world=replace(cfg.world, physics=replace(cfg.world.physics, time_step_s=0.0025)))
+    r = run_trial("golf_ball", "benchmark", 0, config=wide)
+    assert r.status == "physics_error", r.message
+    m = re.search(r"hand joint (\w+) reversing at (\d+) rad/s .* at this 2.5 ms step", r.message)
+    assert m, r.message
+    assert int(m.group(2)) > HAND_OSCILLATION_RAD_S
+    # the gym-facing call raises the same error
+    with HandEnv(wide) as env:
+        env.reset(object_key="golf_ball", seed=0, observe=False)
+        with pytest.raises(PhysicsDiverged, match="hand joint"):
+            env.step({"thumb_proximal": 0.12, "middle_proximal": 0.12}, n_ticks=100)
+    # at the default step the same trial is held
+    ok = run_trial("golf_ball", "benchmark", 0)
+    assert ok.status == "ok", ok.message

@@ -115,7 +115,17 @@ def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: flo
 
 
 class PhysicsDiverged(SimulationError):
-    """The object's state became non-finite or faster than 10 m/s during `HandEnv.step`."""
+    """During `HandEnv.step`, the object's state became non-finite or faster than 10 m/s, or a motor- or
+    tendon-driven joint oscillated at the physics step's own period (HAND_OSCILLATION_RAD_S)."""
+
+
+#: A motor- or tendon-driven joint whose speed reverses at two physics steps in a row, each time above this
+#: (rad/s), is the explicit torques diverging (`Hand.step_oscillation`; at a 2.2 ms step such a flip grows by 1.27
+#: per step to PyBullet's 100 rad/s clamp). At the default 2 ms step: the motors' no-load speed is 6 rad/s, the
+#: fastest driven joint in 60 trials of the protocol (each object, both conditions, sampled per tick) ran at
+#: 3.6 rad/s, and random gym policies' target jumps (72 seeds x 3 objects x 100 ticks) reversed a joint at every
+#: step at most at 24.6 rad/s, decaying (docs/env.md, "The physics step").
+HAND_OSCILLATION_RAD_S = 50.0
 
 
 @dataclass(frozen=True)
@@ -431,7 +441,9 @@ class HandEnv:
         the physics steps `substeps` times with the hand's motor model applied before each step.
 
         Raises:
-            PhysicsDiverged: the object's state became non-finite or faster than 10 m/s.
+            PhysicsDiverged: the object's state became non-finite or faster than 10 m/s, or a motor- or
+                tendon-driven joint reversed at every physics step faster than HAND_OSCILLATION_RAD_S (the
+                explicit torques diverged).
         """
         if commands:
             self.command(commands)
@@ -456,6 +468,12 @@ class HandEnv:
             lin, _ = w.object_velocity()
             if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))) or np.linalg.norm(lin) > 10.0:
                 raise PhysicsDiverged(f"object state diverged (speed {np.linalg.norm(lin):.1f} m/s)")
+            joint, speed = w.hand.step_oscillation()
+            if speed > HAND_OSCILLATION_RAD_S:
+                raise PhysicsDiverged(
+                    f"hand joint {joint} reversing at {speed:.0f} rad/s or more at every physics step: the explicit "
+                    f"motor and tendon torques diverged at this {1e3 * w.config.physics.time_step_s:g} ms step (the "
+                    f"default hand is stable at 2 ms, diverges at 2.1 ms: docs/env.md)")
             self._recent.append(pos)
             if len(self._recent) > RECENT_TICKS:
                 del self._recent[0]

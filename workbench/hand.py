@@ -160,8 +160,11 @@ class TendonConfig:
                 raise ConfigError.out_of_range(name, v, "a finite value > 0")
 
     def stability(self, time_step_s: float) -> tuple[float, float]:
-        """(k*dt^2/J_a, c*dt/J_a): the explicit spring's and damper's step ratios (the link's own inertia,
-        which only adds to J_a, left out)."""
+        """(k*dt^2/J_a, c*dt/J_a): the explicit spring's and damper's step ratios of one joint alone (the link's
+        own inertia, which only adds to J_a, left out). Necessary, not sufficient: each armature is the link's
+        inertia, so it also loads the joints upstream of it, and a chain of three tendon-coupled joints has modes
+        with less inertia than J_a; the default hand, at 0.24 and 0.49 here, is stable at a 2 ms step and diverges
+        at 2.1 ms (0.28, 0.53; measured, docs/env.md), which `HandEnv.step` reports (`step_oscillation`)."""
         return (self.stiffness_n_m_per_rad * time_step_s**2 / self.armature_kg_m2,
                 self.damping_n_m_s_per_rad * time_step_s / self.armature_kg_m2)
 
@@ -304,6 +307,11 @@ class Hand:
         self._spring_joints = [self.joint_index[j] for m in ELASTIC_MOTORS for j, _ in COUPLING[m]]
         self._spring_coupling = [(m, r) for m in ELASTIC_MOTORS for _, r in COUPLING[m]]
         self._torque_joints = self._voltage_joints + self._spring_joints
+        self._torque_joint_names = [next(n for n, i in self.joint_index.items() if i == j) for j in self._torque_joints]
+        # the torque joints' states as apply() read them before the last three physics steps, newest last
+        self._states: list = []
+        self._states_1: list = []
+        self._states_2: list = []
         self._position_joints = sorted(
             {self.joint_index[j] for m in MOTORS if m not in VOLTAGE_MOTORS and m not in ELASTIC_MOTORS
              for j, _ in COUPLING[m]}
@@ -451,7 +459,8 @@ class Hand:
                 velocityGains=[cfg.velocity_gain] * n, physicsClientId=c)
             self._spring_targets = [self.position_targets[m] * r for m, r in self._spring_coupling]
             self._targets_dirty = False
-        states = p.getJointStates(self.body, self._torque_joints, physicsClientId=c)
+        self._states_2, self._states_1 = self._states_1, self._states
+        states = self._states = p.getJointStates(self.body, self._torque_joints, physicsClientId=c)
         # Voltage motors: the DC motor's linear torque-speed curve (MotorModelConfig.torque, in plain Python; the
         # commands are clipped to [-1, 1] when set). Tendons: spring and damper towards the coupled command
         # (TendonConfig). The same arithmetic as before, in two comprehensions: this runs at every physics step.
@@ -473,6 +482,25 @@ class Hand:
         torques += [min(max(k * (t - s[0]) - cd * s[1], -tmax), tmax) for t, s in zip(targets, springs)]
         p.setJointMotorControlArray(self.body, self._torque_joints, p.TORQUE_CONTROL, forces=torques,
                                     physicsClientId=c)
+
+    def step_oscillation(self) -> tuple[str, float]:
+        """(joint suffix, speed rad/s) of the motor- or tendon-driven joint whose speed reversed at each of the last
+        two physics steps, with the largest of its three speeds' smallest magnitude (("", 0.0) if none did).
+
+        The explicit motor and tendon torques diverge as a period-two oscillation: the speed flips sign at every
+        step and grows (at a 2.2 ms step: 0.1, -0.1, 0.2, ... 52, -66, 84 rad/s, then PyBullet's 100 rad/s clamp).
+        A physical motion of the hand reverses over several steps (the tendons' 39 Hz resonance spans 13 steps of
+        2 ms), so a flip at every step is the integrator's, not the hand's; at the default 2 ms step it decays
+        (random gym policies: at most 24.6 rad/s), past the stable step it grows (`HandEnv.step`)."""
+        best, speed = "", 0.0
+        if self._states_2:
+            for name, a, b, c in zip(self._torque_joint_names, self._states_2, self._states_1, self._states):
+                va, vb, vc = a[1], b[1], c[1]
+                if va * vb < 0 and vb * vc < 0:
+                    smallest = min(abs(va), abs(vb), abs(vc))
+                    if smallest > speed:
+                        best, speed = name, smallest
+        return best, speed
 
     # -- sensing ---------------------------------------------------------------------------------------------
     def joint_positions(self) -> dict[str, float]:
