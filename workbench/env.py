@@ -567,6 +567,11 @@ class HandEnv:
         def near(link: int, gap_m: float) -> bool:
             return bool(p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c))
 
+        def deepest(link: int):
+            """The link's deepest point on the object (PyBullet's closest-point tuple); None when apart."""
+            cps = p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=link, physicsClientId=c)
+            return min(cps, key=lambda cp: cp[8]) if cps else None
+
         def fits() -> int:
             """Preview the approach at the object's current pose: both fingertips touch, nothing else does.
             Returns the presentation's rank: NO_FIT, FITS, ANTIPODAL or CARRIES_WEIGHT."""
@@ -591,8 +596,7 @@ class HandEnv:
             # the object must hang from the pinch: its centre (its centre of mass, uniform primitives) at least
             # HANG_M below the line through the two touch points, else it balances on the fingertips and
             # topples about the pinch axis (the wood cube, pinched below its centre)
-            touches = [min(p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=hand.fingertip_links[f],
-                                              physicsClientId=c), key=lambda cp: cp[8]) for f in PINCH_FINGERS]
+            touches = [deepest(hand.fingertip_links[f]) for f in PINCH_FINGERS]  # both touch: each closed until near
             touch_z = [cp[5][2] for cp in touches]
             if w.object_pose()[0][2] > float(np.mean(touch_z)) - HANG_M:
                 return NO_FIT
@@ -602,17 +606,16 @@ class HandEnv:
             # object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then turns
             # toward its top or bottom face: the sponge squeezed out over its 14 mm edge)
             pressed = []
-            for f in PINCH_FINGERS:
+            for f, point in zip(PINCH_FINGERS, touches):
                 motor, tip = f"{f}_proximal", hand.fingertip_links[f]
-                deepest = touches[PINCH_FINGERS.index(f)]
-                while -deepest[8] < depth_m and pose[motor] < hand.motor_limits[motor][1]:
-                    pose[motor] = min(hand.motor_limits[motor][1], pose[motor] + PREVIEW_STEP_RAD)
+                hi = hand.motor_limits[motor][1]
+                while -point[8] < depth_m and pose[motor] < hi:
+                    pose[motor] = min(hi, pose[motor] + PREVIEW_STEP_RAD)
                     hand.reset_motor(motor, pose[motor])
-                    cps = p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=tip, physicsClientId=c)
-                    if not cps:
+                    point = deepest(tip)
+                    if point is None:
                         return ANTIPODAL  # the pressed fingertip passes the object: it would slide off it
-                    deepest = min(cps, key=lambda cp: cp[8])
-                pressed.append(deepest)
+                pressed.append(point)
             if any(near(j, 0.0) for j in others):
                 # a phalanx reaches the object once the fingertips have sunk in (the thumb's middle phalanx on the
                 # sponge's top face): it pushes the object where no force sensor sees it

@@ -24,13 +24,7 @@ from workbench.dataset import trial_seed
 from workbench.env import PINCH_FINGERS, HandEnv
 from workbench.protocol import ScriptedProtocol, TrialFailed
 
-
-def trial_range(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out += list(range(int(lo), int(hi or lo) + 1))
-    return out
+from pinch_forces import trial_range  # docs/scripts, this script's folder
 
 
 def contact_line(world) -> str:
