@@ -1,7 +1,5 @@
 """The taxel model against values that can be computed by hand, probes of known shape, and a real pushed fingertip."""
 
-import math
-
 import numpy as np
 import pybullet as p
 import pytest
@@ -10,41 +8,19 @@ from scipy.spatial.transform import Rotation
 from workbench import tactile
 from workbench.errors import ConfigError
 from workbench.objects import load_catalog
-from workbench.sdf import BoxSDF, SphereSDF
-from workbench.tactile import (COVER_RADIUS_M, TAXEL_NORMALS, TAXEL_POSITIONS_M, TactileConfig,
+from workbench.sdf import SphereSDF
+from workbench.tactile import (TAXEL_NORMALS, TAXEL_POSITIONS_M, TactileConfig,
                                finalize_counts, force_estimate_n, pad_probe_pose, taxel_responses)
 from workbench.world import World, WorldConfig
 
 CFG = TactileConfig().noise_free()
 #: Hard object on the fingertip cover: Bullet's series stiffness of the 8 kN/m cover and a 200 kN/m object.
 K_SERIES = 1.0 / (1.0 / 8000.0 + 1.0 / 2.0e5)
-BOX_HALF_M = 0.02
 
 
 def probe(kind: str, force_n: float, x_m: float = -0.0103, angle_rad: float = 0.0, cfg=CFG) -> np.ndarray:
-    """Counts of a hard probe pressed into the cover by force / k_series on the pad, carrying `force_n`.
-
-    kinds: "face" (a box face along the pad), "edge" (a 90 deg box edge across the finger), "sphereD" (a sphere
-    of diameter D mm). The pad point is x_m along the finger (taxel frame), angle_rad about it from +y.
-    """
-    d = force_n / K_SERIES
-    n = np.array([0.0, math.cos(angle_rad), math.sin(angle_rad)])
-    axis_point = np.array([x_m, 0.0, 0.0])
-    if kind.startswith("sphere"):
-        r = float(kind[6:]) / 2000.0
-        rot, centre, _ = pad_probe_pose(x_m, angle_rad, r, d)
-        sdf = SphereSDF(r)
-    elif kind == "face":
-        sdf = BoxSDF((BOX_HALF_M,) * 3)
-        rot = Rotation.from_rotvec([angle_rad, 0.0, 0.0]).as_matrix()
-        centre = axis_point + (COVER_RADIUS_M + BOX_HALF_M - d) * n
-    elif kind == "edge":  # the box turned 45 deg about z: an edge along z, across the finger, towards the pad
-        sdf = BoxSDF((BOX_HALF_M,) * 3)
-        rot = (Rotation.from_rotvec([angle_rad, 0.0, 0.0]) * Rotation.from_rotvec([0.0, 0.0, math.pi / 4])).as_matrix()
-        centre = axis_point + (COVER_RADIUS_M + BOX_HALF_M * math.sqrt(2.0) - d) * n
-    else:
-        raise ValueError(kind)
-    return finalize_counts(taxel_responses(sdf, rot, centre, force_n, cfg), cfg, None)
+    """`tactile.probe_counts` with the noise-free settings."""
+    return tactile.probe_counts(kind, force_n, cfg, x_m, angle_rad)
 
 
 def participation(counts: np.ndarray) -> float:
@@ -52,7 +28,7 @@ def participation(counts: np.ndarray) -> float:
     return float(counts.sum() ** 2 / (counts**2).sum())
 
 
-PROBES = ("face", "edge", "sphere30", "sphere75")
+PROBES = tactile.PROBES
 
 
 def test_twelve_taxels_from_the_reference_file():
@@ -79,8 +55,13 @@ def test_the_field_carries_exactly_the_solver_force_whatever_the_geometry():
     assert tactile.pressure_loads(-tactile.object_points(SphereSDF(0.015), rot, centre, CFG), 1.0, CFG) is None
 
 
+def test_an_unknown_probe_is_refused_with_the_kinds_it_knows():
+    with pytest.raises(ConfigError, match="unknown probe 'cone'.*'face', 'edge' or 'sphereD'"):
+        probe("cone", 3.0)
+
+
 def test_four_probes_at_3n_give_different_patterns():
-    # Measured (noise-free, on taxel row 0-2): taxels > 10 counts: face 3, edge 4, sphere30 4, sphere75 4;
+    # Measured (noise-free; python docs/scripts/taxel_patterns.py prints them): taxels > 10 counts: face 3, edge 4, sphere30 4, sphere75 4;
     # effective number of loaded taxels face 4.56 > sphere75 3.50 > sphere30 3.09, edge 2.81;
     # correlations face-edge 0.79, face-sphere30 0.88, face-sphere75 0.94, edge-sphere30 0.987,
     # edge-sphere75 0.945, sphere30-sphere75 0.985.

@@ -426,6 +426,52 @@ def pad_probe_pose(position_x_m: float, angle_rad: float, radius_m: float,
     return np.eye(3), centre, -n
 
 
+#: The hard probes of the sensor-level checks (`probe_counts`): a box face along the pad, a 90 deg box edge across
+#: the finger, spheres of 30 and 75 mm.
+PROBES = ("face", "edge", "sphere30", "sphere75")
+PROBE_BOX_HALF_M = 0.02
+
+
+def probe_counts(kind: str, force_n: float, config: TactileConfig, x_m: float = -0.0103,
+                 angle_rad: float = 0.0) -> np.ndarray:
+    """Counts (12,) of a hard probe pressed into the cover by force / k on the pad, carrying `force_n`.
+
+    k is the calibration's series stiffness (the 8 kN/m cover and a 200 kN/m object). `config`'s imperfections
+    are not applied (pass `config.noise_free()` for noise-free counts; only rounding and saturation either way).
+
+    Args:
+        kind: "face" (a box face along the pad), "edge" (a 90 deg box edge along z, across the finger),
+            "sphereD" (a sphere of diameter D mm, e.g. "sphere30").
+        force_n: the normal force the probe carries (N).
+        config: the taxel model's settings.
+        x_m: the pad point along the finger (taxel frame, m).
+        angle_rad: the pad point's angle about the finger from +y (rad).
+    """
+    from scipy.spatial.transform import Rotation
+
+    from workbench.sdf import BoxSDF, SphereSDF
+
+    d = force_n / CALIBRATION_STIFFNESS_N_PER_M
+    n = np.array([0.0, math.cos(angle_rad), math.sin(angle_rad)])
+    axis_point = np.array([x_m, 0.0, 0.0])
+    half = PROBE_BOX_HALF_M
+    if kind.startswith("sphere"):
+        r = float(kind[6:]) / 2000.0
+        rot, centre, _ = pad_probe_pose(x_m, angle_rad, r, d)
+        sdf = SphereSDF(r)
+    elif kind == "face":
+        sdf = BoxSDF((half,) * 3)
+        rot = Rotation.from_rotvec([angle_rad, 0.0, 0.0]).as_matrix()
+        centre = axis_point + (COVER_RADIUS_M + half - d) * n
+    elif kind == "edge":  # the box turned 45 deg about z: an edge along z, across the finger, towards the pad
+        sdf = BoxSDF((half,) * 3)
+        rot = (Rotation.from_rotvec([angle_rad, 0.0, 0.0]) * Rotation.from_rotvec([0.0, 0.0, math.pi / 4])).as_matrix()
+        centre = axis_point + (COVER_RADIUS_M + half * math.sqrt(2.0) - d) * n
+    else:
+        raise ConfigError(f"unknown probe {kind!r}; expected 'face', 'edge' or 'sphereD' (D in mm)")
+    return finalize_counts(taxel_responses(sdf, rot, centre, force_n, config), config, None)
+
+
 def calibration_counts_per_n(config: TactileConfig) -> float:
     """K_cal: mean ||sum_i s_i n_i|| of a 1 N hard 30 mm sphere push over the pad (counts / N), noise-free.
 
