@@ -255,4 +255,4 @@ def object_position_rad(a_m: np.ndarray, b_m: np.ndarray, contact_thumb_m: np.nd
     (x0, x1, x2), (y0, y1, y2) = ob.tolist(), oc.tolist()
     # np.cross's own arithmetic, written out: np.cross costs 20 us on 3-vectors, and this runs at every tick
     cross = np.array([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0])
-    return float(np.arctan2(np.linalg.norm(cross), float(ob @ oc)))
+    return math.atan2(float(np.linalg.norm(cross)), float(ob @ oc))  # the C library's: CPU-independent (libm.py)

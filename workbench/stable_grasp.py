@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench import paths
+from workbench import libm, paths
 from workbench.atomic import write_text_atomic  # noqa: F401 (also imported from here by protocol, demonstrate)
 from workbench.errors import ConfigError, WorkbenchError
 
@@ -81,10 +81,10 @@ class StableGraspModel:
         mu_x = self.means[:, 0]  # (K,)
         s_xx = self.covariances[:, 0, 0]  # (K,)
         s_yx = self.covariances[:, 1:, 0]  # (K, 4)
-        log_n = -0.5 * (x[:, None] - mu_x) ** 2 / s_xx - 0.5 * np.log(2 * np.pi * s_xx)  # (n, K)
-        log_h = np.log(self.weights) + log_n
+        log_n = -0.5 * (x[:, None] - mu_x) ** 2 / s_xx - 0.5 * libm.log(2 * np.pi * s_xx)  # (n, K)
+        log_h = libm.log(self.weights) + log_n
         log_h -= log_h.max(axis=1, keepdims=True)
-        h = np.exp(log_h)
+        h = libm.exp(log_h)
         h /= h.sum(axis=1, keepdims=True)
         cond = self.means[None, :, 1:] + (s_yx / s_xx[:, None])[None] * (x[:, None] - mu_x)[:, :, None]  # (n,K,4)
         return (h[:, :, None] * cond).sum(axis=1)

@@ -57,7 +57,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from workbench import paths
+from workbench import libm, paths
 from workbench.bullet import pybullet as p
 from workbench.errors import ConfigError
 
@@ -269,7 +269,7 @@ def _geometry(key: tuple[float, float, float]) -> _SensorGeometry:
         t2 = np.cross(n, t1)
         sub = project_to_sensor(TAXEL_POSITIONS_M[i] + disc[:, :1] * t1 + disc[:, 1:] * t2)
         r2 = ((sub[:, None, :] - proj[None, :, :]) ** 2).sum(axis=2)  # (k, n)
-        g = np.exp(-r2 / (2 * spread**2)) / (2 * np.pi * spread**2)
+        g = libm.exp(-r2 / (2 * spread**2)) / (2 * np.pi * spread**2)
         w[i] = electrode_area * g.mean(axis=0) * np.clip(nrm @ n, 0.0, None)
     keep = w.max(axis=0) > 1e-3 * w.max()
     pts, nrm, area, w = pts[keep], nrm[keep], area[keep], w[:, keep]
@@ -335,7 +335,7 @@ def fallback_loads(contact_point_taxel_m: np.ndarray, penetration_m: float, norm
     geo = sensor_geometry(config)
     var = COVER_RADIUS_M * max(penetration_m, 0.0) / 5.0 + config.sample_spacing_m**2
     r2 = ((geo.points_taxel_m - np.asarray(contact_point_taxel_m)) ** 2).sum(axis=1)
-    weight = np.exp(-r2 / (2 * var)) * geo.areas_m2
+    weight = libm.exp(-r2 / (2 * var)) * geo.areas_m2
     return weight * (normal_force_n / weight.sum())
 
 

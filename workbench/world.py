@@ -9,6 +9,7 @@ falls away from the hand.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 
@@ -25,7 +26,7 @@ from workbench.tactile import Fingertip, ObjectGeometry, TactileConfig
 
 #: World up in the palm frame, and the hand's base orientation (palm frame -> world), see the module docstring.
 HAND_TILT_RAD = float(np.radians(35.0))
-_UP_IN_HAND = np.array([np.sin(HAND_TILT_RAD), np.cos(HAND_TILT_RAD), 0.0])
+_UP_IN_HAND = np.array([math.sin(HAND_TILT_RAD), math.cos(HAND_TILT_RAD), 0.0])
 _X_IN_HAND = np.array([0.0, 0.0, 1.0])
 HAND_BASE_ROTATION = np.vstack([_X_IN_HAND, np.cross(_UP_IN_HAND, _X_IN_HAND), _UP_IN_HAND])  # v_w = R v_hand
 HAND_BASE_ORIENTATION_XYZW = tuple(float(x) for x in Rotation.from_matrix(HAND_BASE_ROTATION).as_quat())
