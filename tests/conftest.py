@@ -12,6 +12,8 @@ import json
 import sys
 import zlib
 
+import workbench  # noqa: F401  (first: it pins OpenBLAS's kernels before numpy loads; README, "Same seed, same bits")
+
 import numpy as np
 import pandas as pd
 import pytest

@@ -109,7 +109,20 @@ def environment() -> dict[str, str | None]:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = None
+    out["blas_kernels"] = _blas_kernels()
     return out
+
+
+def _blas_kernels() -> str | None:
+    """The kernels numpy's OpenBLAS runs ("Haswell" where `workbench` pins them, README "Same seed, same bits")."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return None
+    import numpy  # noqa: F401  (loads numpy's BLAS, so that it is listed)
+
+    names = [i.get("architecture") for i in threadpool_info() if i.get("internal_api") == "openblas"]
+    return names[0] if names else None
 
 
 def _cpu_model() -> str | None:
