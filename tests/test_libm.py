@@ -23,16 +23,7 @@ def test_exp_and_log_are_the_c_librarys_element_by_element_and_keep_the_shape():
     assert libm.exp(0.0).shape == () and float(libm.exp(0.0)) == 1.0
 
 
-def _has_avx2_fma() -> bool:
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
-    except OSError:
-        return False
-    return "avx2" in flags and "fma" in flags
-
-
-@pytest.mark.skipif(not _has_avx2_fma(), reason="OpenBLAS's kernels are pinned only on x86-64 CPUs with AVX2 and FMA")
+@pytest.mark.skipif(not workbench._pins_blas_kernels(), reason="OpenBLAS's kernels are pinned only on x86-64 CPUs with AVX2 and FMA")
 def test_importing_workbench_before_numpy_pins_openblas_kernels_and_after_it_does_not():
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
     probe = ("import sys, os; {imports}; from workbench.dataset import _blas_kernels; "

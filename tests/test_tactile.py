@@ -15,7 +15,7 @@ from workbench.world import World, WorldConfig
 
 CFG = TactileConfig().noise_free()
 #: Hard object on the fingertip cover: Bullet's series stiffness of the 8 kN/m cover and a 200 kN/m object.
-K_SERIES = 1.0 / (1.0 / 8000.0 + 1.0 / 2.0e5)
+K_SERIES = tactile.CALIBRATION_STIFFNESS_N_PER_M
 
 
 def probe(kind: str, force_n: float, x_m: float = -0.0103, angle_rad: float = 0.0, cfg=CFG) -> np.ndarray:

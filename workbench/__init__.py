@@ -24,13 +24,18 @@ def _pin_blas_kernels() -> None:
     """
     if "numpy" in _sys.modules or "OPENBLAS_CORETYPE" in _os.environ:
         return
+    if _pins_blas_kernels():
+        _os.environ["OPENBLAS_CORETYPE"] = BLAS_CORETYPE
+
+
+def _pins_blas_kernels() -> bool:
+    """Whether this CPU is one whose OpenBLAS kernels are pinned: x86-64 with AVX2 and FMA (/proc/cpuinfo's flags)."""
     try:
         with open("/proc/cpuinfo") as f:
             flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
     except OSError:
-        return
-    if "avx2" in flags and "fma" in flags:
-        _os.environ["OPENBLAS_CORETYPE"] = BLAS_CORETYPE
+        return False
+    return "avx2" in flags and "fma" in flags
 
 
 _pin_blas_kernels()

@@ -6,7 +6,8 @@ numpy uses elsewhere. A trial amplifies last bits through its contact dynamics: 
 stable-grasp demonstration (the apple, data/stable_grasp/demonstrations.csv row 0) ended with d 0.41 mm from its
 recorded value, and with numpy's AVX-512 kernels switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL") bit
 for bit on it. The simulation's path therefore takes these from Python's `math` (the C library), element by
-element: same seed, same bits, whatever the CPU. Only for small arrays: a Python loop per element.
+element: same seed, same bits, whatever the CPU. A Python loop per element: for the trial's small arrays and
+the taxel blur matrix built once per process (about 50 ms).
 """
 
 from __future__ import annotations
