@@ -7,7 +7,7 @@ stable-grasp demonstration (the apple, data/stable_grasp/demonstrations.csv row 
 recorded value, and with numpy's AVX-512 kernels switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL") bit
 for bit on it. The simulation's path therefore takes these from Python's `math` (the C library), element by
 element: same seed, same bits, whatever the CPU. A Python loop per element: for the trial's small arrays and
-the taxel blur matrix built once per process (about 50 ms).
+the taxel blur matrix, built once per process.
 """
 
 from __future__ import annotations
