@@ -262,6 +262,17 @@ def test_same_seed_same_report_whatever_the_row_order():
     assert other_seed["benchmark"]["theta_grasp"]["folds"] != a["benchmark"]["theta_grasp"]["folds"]
 
 
+def test_the_report_is_the_same_in_process_and_on_two_workers():
+    # `workbench reproduce` evaluates on as many workers as it collected with: the fits must not depend on it
+    df = make_trials(seed=4)
+    kwargs = dict(seed=2, curve_repeats=1, feature_sets=["theta_grasp", "all"])
+    serial, parallel = evaluate(df, n_jobs=1, **kwargs).to_dict(), evaluate(df, n_jobs=2, **kwargs).to_dict()
+    for d in (serial, parallel):
+        d.pop("timings")
+        assert d["settings"].pop("n_jobs") in (1, 2)
+    assert json.dumps(serial, sort_keys=True) == json.dumps(parallel, sort_keys=True)
+
+
 def test_nan_features_in_ok_rows_raise_naming_columns_and_rows(dataset):
     df = dataset.copy()
     df.loc[[0, 1, 2], "tau_thumb_03_counts"] = np.nan

@@ -13,6 +13,7 @@ benchmark comparison and the curve.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -48,7 +49,9 @@ def reproduce(*, out: Path, trials: int = 20, quick: bool = False, workers: int 
                  workers=workers, seed=seed, progress=progress, config=config, catalog=catalog)
     t_collect = time.perf_counter() - t0
     t1 = time.perf_counter()
-    report = evaluate(df, seed=seed, curve_repeats=3 if quick else 10, n_jobs=workers or 1)
+    # the fits on as many processes as the collection had: the report is the same for any n_jobs
+    # (docs/experiments.md), and in process the evaluation left one of two cores idle (94 s against 50 s)
+    report = evaluate(df, seed=seed, curve_repeats=3 if quick else 10, n_jobs=workers or os.cpu_count() or 1)
     t_eval = time.perf_counter() - t1
     data = report.to_dict()
     data["reproduce"] = {"trials": trials, "quick": quick, "objects": objects, "n_rows": int(len(df)),
