@@ -322,7 +322,7 @@ class Hand:
         self._tendon_k, self._tendon_c = config.tendon.stiffness_n_m_per_rad, config.tendon.damping_n_m_s_per_rad
         self._tendon_max_n_m = config.position_max_torque_n_m
         self._configure_dynamics()
-        self.commands = np.zeros(len(VOLTAGE_MOTORS))
+        self._command_list = [0.0] * len(VOLTAGE_MOTORS)  # the voltage commands, as floats for apply()
         self.position_targets = {m: 0.0 for m in MOTORS if m not in VOLTAGE_MOTORS}
         self._spring_targets = [0.0] * len(self._spring_joints)
         self._targets_dirty = True
@@ -374,7 +374,13 @@ class Hand:
         except ValueError:
             raise ConfigError(f"motor {motor!r} takes no voltage command; voltage motors: "
                               f"{', '.join(VOLTAGE_MOTORS)}") from None
-        self.commands[i] = float(np.clip(command, -1.0, 1.0))
+        self._command_list[i] = float(np.clip(command, -1.0, 1.0))
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The latched voltage commands of `VOLTAGE_MOTORS` (duty cycles in [-1, 1]), a copy: set them with
+        `set_voltage`."""
+        return np.array(self._command_list)
 
     def limit_torque(self, motor: str, torque_n_m: float | None) -> None:
         """Bound a tendon-coupled motor's output torque (N m at the motor angle), or lift the bound (None).
@@ -414,7 +420,7 @@ class Hand:
     def reset(self, motor_positions: dict[str, float]) -> None:
         """Teleport the joints to motor positions (rad) at rest; position targets follow, voltages go to 0, torque
         bounds (`limit_torque`) are lifted."""
-        self.commands[:] = 0.0
+        self._command_list = [0.0] * len(VOLTAGE_MOTORS)
         self._torque_limits, self._stalled_at = [], {}
         for motor, joints in COUPLING.items():
             lo, hi = self.motor_limits[motor]
@@ -432,7 +438,7 @@ class Hand:
         `reset` with that one angle changed does, in a fraction of the calls (the placement preview)."""
         lo, hi = self.motor_limits[motor]
         q = float(min(max(q_rad, lo), hi))
-        self.commands[:] = 0.0
+        self._command_list = [0.0] * len(VOLTAGE_MOTORS)
         if motor in self.position_targets:
             self.position_targets[motor] = q
         for joint, ratio in COUPLING[motor]:
@@ -463,11 +469,14 @@ class Hand:
         states = self._states = p.getJointStates(self.body, self._torque_joints, physicsClientId=c)
         # Voltage motors: the DC motor's linear torque-speed curve (MotorModelConfig.torque, in plain Python; the
         # commands are clipped to [-1, 1] when set). Tendons: spring and damper towards the coupled command
-        # (TendonConfig). The same arithmetic as before, in two comprehensions: this runs at every physics step.
+        # (TendonConfig). This runs at every physics step: plain loops on floats.
         st, nl = self._stall_n_m, self._no_load_rad_s
         k, cd, tmax = self._tendon_k, self._tendon_c, self._tendon_max_n_m
-        torques = [min(max(st * (min(max(float(u), -1.0), 1.0) - s[1] / nl), -st), st)
-                   for u, s in zip(self.commands.tolist(), states)]
+        # min(max(x, lo), hi) written as comparisons (a third of the cost, the same floats)
+        torques = []
+        for u, s in zip(self._command_list, states):
+            t = st * (u - s[1] / nl)
+            torques.append(st if t > st else (-st if t < -st else t))
         springs = states[len(VOLTAGE_MOTORS):]
         targets = self._spring_targets
         if self._torque_limits:
@@ -479,7 +488,9 @@ class Hand:
                 for i, r in joints:
                     targets[i] = q_m * r
                 self._stalled_at[motor] = q_m
-        torques += [min(max(k * (t - s[0]) - cd * s[1], -tmax), tmax) for t, s in zip(targets, springs)]
+        for t, s in zip(targets, springs):
+            t = k * (t - s[0]) - cd * s[1]
+            torques.append(tmax if t > tmax else (-tmax if t < -tmax else t))
         p.setJointMotorControlArray(self.body, self._torque_joints, p.TORQUE_CONTROL, forces=torques,
                                     physicsClientId=c)
 
