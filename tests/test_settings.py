@@ -124,3 +124,17 @@ def test_a_config_file_changes_the_trial_and_is_recorded(tmp_path, capsys):
     frame = collect(objects="plum", trials=1, conditions="benchmark", out=out, workers=1, progress=False,
                     config=settings.load(path))  # the same settings: resumes, runs nothing
     assert len(frame) == 1
+
+
+def test_the_committed_probe_configs_load_and_set_what_they_say():
+    # docs/configs/ holds the step probes of docs/env.md: each keeps the ring and little fingers' lightest tendon
+    # mode (0.308 J_a, docs/scripts/tendon_step_limits.py) at about half the explicit bound k dt^2/J + 2 c dt/J < 4
+    from pathlib import Path
+
+    configs = Path(__file__).resolve().parents[1] / "docs" / "configs"
+    for name, step in (("step_4ms.toml", 0.004), ("step_5ms.toml", 0.005)):
+        config = settings.load(configs / name)
+        assert config.world.physics.time_step_s == step
+        assert config.world.hand.tendon.armature_kg_m2 > TrialConfig().world.hand.tendon.armature_kg_m2
+        spring, damper = config.world.hand.tendon.stability(step)
+        assert 1.9 < (spring + 2 * damper) / 0.308 < 2.05, name
