@@ -8,7 +8,8 @@
 - bare-stepping floor: the same episode's stepSimulation calls with its recorded commands replayed
   (`HandEnv.replay`), beside the full trial, and their ratio;
 - throughput: trials per second with one worker and with all workers, and the projected collection time of the
-  default `workbench reproduce` (30 objects x 20 trials x 2 conditions);
+  default `workbench reproduce` (30 objects x 20 trials x 2 conditions), and the part of it that is the floor's
+  stepSimulation alone (what no code outside the solver can take away at this physics step);
 - evaluation: wall time of the whole evaluation of a paper-sized dataset (the given `--dataset`, else
   `./reproduce/dataset.parquet` of the current directory if it exists, else a paper-sized table resampled from
   the bench's own trials).
@@ -165,7 +166,11 @@ def run_bench(args: argparse.Namespace) -> int:
     rate1 = tr["trials_per_s_1"]
     rate_n = bench_parallel(args.workers, 4 * args.workers * len(BENCH_OBJECTS)) if args.workers > 1 else rate1
     print(f"throughput: {rate1:.2f} trials/s with 1 worker, {rate_n:.2f} trials/s with {args.workers} workers")
-    print(f"default reproduce collection (1200 trials): {1200 / rate_n / 60:.1f} min projected")
+    # what no code outside the solver can take away: the floor's stepSimulation time, on every worker at once
+    stepping_s = tr["floor_mean_s"] * tr["floor_step_share"]
+    print(f"default reproduce collection (1200 trials): {1200 / rate_n / 60:.1f} min projected, of which at least "
+          f"{1200 * stepping_s / args.workers / 60:.1f} min is stepSimulation ({stepping_s:.2f} s per trial on "
+          f"{args.workers} workers)")
     if not args.skip_evaluation:
         df, what = _evaluation_table(args.dataset, results)
         t0 = time.perf_counter()
