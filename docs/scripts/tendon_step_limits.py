@@ -18,7 +18,9 @@ It prints, from the defaults of `workbench.hand.TendonConfig`:
   1 + dt (c + dt k) / J, a softer tendon; keeping the statics exact leaves the spring explicit with the damper
   divided by 1 + c dt / J, stable while k dt^2 / J + 2 c' dt / J < 4;
 - the armature that a 4 or 5 ms step needs for half the stability bound (the probes of docs/configs/), the
-  tendons' resonance it gives and what it adds to the proximal motors' load (their 1e-3 kg m^2 rotor).
+  tendons' resonance it gives and what it adds to the proximal motors' load (their 1e-3 kg m^2 rotor);
+- whether PyBullet gives the hand's mass matrix, which a per-mode scheme would need (`calculateMassMatrix` on the
+  hand as a trial builds it).
 """
 
 from __future__ import annotations
@@ -60,9 +62,9 @@ def main() -> None:
         print(f"  an undamped explicit spring: below {1e3 * spring_only:.2f} ms")
         print(f"  exact statics, damper as backward Euler sees it (c' = c / (1 + c dt / J)): below "
               f"{1e3 * exact_statics:.2f} ms")
-        for dt in (0.002, 0.004, 0.005):
+        for dt in (0.002, 0.02 / 6, 0.004, 0.005):
             soft = 1 + dt * (c + dt * k) / j
-            print(f"  at {1e3 * dt:g} ms: a backward-Euler tendon without the contact impulses holds a static load "
+            print(f"  at {1e3 * dt:.3g} ms: a backward-Euler tendon without the contact impulses holds a static load "
                   f"with k / {soft:.1f}; the exact-statics damper is c x {1 / (1 + c * dt / j):.2f}")
     j3 = float(np.linalg.eigvalsh(chain_inertia(3)).min())
     print("\narmature for half the explicit bound (k dt^2 / J + 2 c dt / J = 2 on the lightest ring/little mode):")
@@ -71,6 +73,22 @@ def main() -> None:
         print(f"  {1e3 * dt:g} ms: J_a = {need:.3g} kg m^2 ({need / ja:.1f} x the default), resonance "
               f"{math.sqrt(k / need) / (2 * math.pi):.1f} Hz (the 20 ms control loop resolves up to 25 Hz), a distal "
               f"pair's two armatures {2 * need / rotor:.0%} of the proximal rotor's {rotor:g} kg m^2")
+    print("\nthe hand's mass matrix from PyBullet (calculateMassMatrix, the default hand at its open pose):", flush=True)
+    from workbench.bullet import pybullet as p
+    from workbench.env import HandEnv
+
+    with HandEnv() as env:
+        env.reset(object_key="golf_ball", seed=0, observe=False)
+        hand = env.world.hand
+        n = p.getNumJoints(hand.body, physicsClientId=hand.client)
+        q = [s[0] for s in p.getJointStates(hand.body, list(range(n)), physicsClientId=hand.client)]
+        try:
+            m = p.calculateMassMatrix(hand.body, q, physicsClientId=hand.client)
+            print(f"  given, {len(m)} x {len(m[0])}")
+        except Exception as exc:  # pybullet.error, raised as a SystemError by this build
+            print(f"  refused ({type(exc).__name__}); Bullet's inverse-dynamics tree rejects a link whose armature, "
+                  f"written as inertia about the flexion axis, breaks I_xx + I_yy >= I_zz (its message above, on "
+                  f"stderr: the first is a proximal link with the motor's 1e-3 kg m^2)")
 
 
 if __name__ == "__main__":
