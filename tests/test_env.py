@@ -249,3 +249,57 @@ def test_a_physics_step_at_which_the_explicit_tendons_diverge_fails_the_trial_an
     # at the default step the same trial is held
     ok = run_trial("golf_ball", "benchmark", 0)
     assert ok.status == "ok", ok.message
+
+
+def test_the_fingertip_reach_bounds_how_far_the_proximal_joint_moves_the_fingertip():
+    # the presentation search steps over grid angles on this bound: it must hold at every distal angle. The
+    # fingertip is two capsules; each point of one lies within its radius of its axis segment, so the farthest of
+    # the segments' ends from the proximal axis, plus the radius, is the shapes' farthest point
+    from workbench.bullet import pybullet as p
+    from workbench.env import fingertip_reach_m
+
+    with HandEnv() as env:
+        env.reset(object_key="golf_ball", seed=0, observe=False)
+        hand, c = env.world.hand, env.world.client
+        for f in PINCH_FINGERS:
+            reach = fingertip_reach_m(hand, f)
+            joint, tip = hand.joint_index[f"{f}_1"], hand.fingertip_links[f]
+            shapes = p.getCollisionShapeData(hand.body, tip, physicsClientId=c)
+            assert {s[2] for s in shapes} == {p.GEOM_CAPSULE}
+            farthest = 0.0
+            for distal in np.linspace(*hand.motor_limits[f"{f}_distal"], 7):
+                hand.reset({f"{f}_distal": float(distal), f"{f}_proximal": 0.3})
+                state = p.getLinkState(hand.body, joint, computeForwardKinematics=True, physicsClientId=c)
+                origin = np.array(state[4])
+                axis = np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)[:, 2]  # flexion about local z
+                com = p.getLinkState(hand.body, tip, computeForwardKinematics=True, physicsClientId=c)
+                for shape in shapes:
+                    length, radius = shape[3][0], shape[3][1]
+                    for end in (-0.5 * length, 0.5 * length):
+                        # the shape's frame is given in the link's inertial frame; a capsule lies along its z
+                        frame = p.multiplyTransforms(com[0], com[1], shape[5], shape[6])
+                        point = p.multiplyTransforms(*frame, (0.0, 0.0, end), (0.0, 0.0, 0.0, 1.0))[0]
+                        r = np.array(point) - origin
+                        farthest = max(farthest, float(np.linalg.norm(r - (r @ axis) * axis)) + radius)
+            # tight for the straight finger (up to PyBullet's float rounding, far below PREVIEW_SPARE_M); a bound
+            # much looser than the shapes would step over few angles
+            assert farthest <= reach + 1e-7 and reach < farthest + 0.02, (f, farthest, reach)
+
+
+@pytest.mark.parametrize("key", ["tennis_ball", "tomato_soup_can", "sponge", "gelatin_box"])
+def test_the_presentation_search_stepping_over_angles_finds_what_the_step_by_step_scan_finds(key, monkeypatch):
+    import math
+
+    import workbench.env as env_module
+
+    def presentations() -> list:
+        out = []
+        with HandEnv() as env:
+            for seed in range(4):
+                _, info = env.reset(object_key=key, seed=seed, observe=False)
+                out.append((info["presented_pose"], info["presentation_move_m"], info["presentation_antipodal"]))
+        return out
+
+    fast = presentations()
+    monkeypatch.setattr(env_module, "fingertip_reach_m", lambda hand, finger: math.inf)  # no angle stepped over
+    assert repr(presentations()) == repr(fast)

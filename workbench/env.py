@@ -52,6 +52,11 @@ HANG_M = 0.002
 PREVIEW_STEP_RAD = 0.008
 #: The preview first closes in steps of this (rad, 2.6 mm of fingertip travel: less than any object's width).
 PREVIEW_COARSE_STEP_RAD = 0.04
+#: The preview steps over the grid angles at which its fingertip cannot yet touch: those it reaches moving less than
+#: its gap to the object, less this (m, for Bullet's collision margins), and one step more; within this range
+#: (m) the gap is measured, beyond it taken as this.
+PREVIEW_SPARE_M = 0.0002
+PREVIEW_GAP_RANGE_M = 0.05
 #: A presentation's rank in the operator's search (`HandEnv.clear_of_hand`): no fit; only the two fingertips
 #: reach the object; and its pinch is antipodal; and the pinch also carries the object's weight.
 NO_FIT, FITS, ANTIPODAL, CARRIES_WEIGHT = 0, 1, 2, 3
@@ -112,6 +117,32 @@ def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: flo
         if float(np.asarray(cp[7], float) @ push) < cos_cone * float(np.linalg.norm(push)):
             return False
     return True
+
+
+def fingertip_reach_m(hand, finger: str) -> float:
+    """An upper bound (m) on the distance from a finger's proximal flexion axis to any point of its fingertip's
+    collision shapes, whatever its distal joints' angles: the distances from the proximal joint to the next two
+    joints (the kinematic table), plus each shape's extent about the fingertip link's origin (its offset, which
+    PyBullet gives from the link's inertial frame, plus that frame's offset, plus half a capsule's length and its
+    radius, or a sphere's radius, or a box's full diagonal). Turning the proximal joint by a moves every point of
+    the fingertip by at most this times a."""
+    origins = hand._origins
+    arm = sum(float(np.linalg.norm(origins[f"{finger}_{k}"][0])) for k in (2, 3))
+    tip = hand.fingertip_links[finger]
+    inertial = float(np.linalg.norm(p.getDynamicsInfo(hand.body, tip, physicsClientId=hand.client)[3]))
+    extent = 0.0
+    for shape in p.getCollisionShapeData(hand.body, tip, physicsClientId=hand.client):
+        kind, dims, pos = shape[2], shape[3], shape[5]
+        if kind == p.GEOM_CAPSULE or kind == p.GEOM_CYLINDER:
+            size = 0.5 * dims[0] + dims[1]
+        elif kind == p.GEOM_SPHERE:
+            size = dims[0]
+        elif kind == p.GEOM_BOX:
+            size = float(np.linalg.norm(dims))  # whether PyBullet gives half or full extents
+        else:
+            raise SimulationError(f"fingertip_reach_m: fingertip shape of type {kind} has no bound here")
+        extent = max(extent, float(np.linalg.norm(pos)) + size)
+    return arm + inertial + extent
 
 
 class PhysicsDiverged(SimulationError):
@@ -562,10 +593,21 @@ class HandEnv:
         out -= (out @ axis) * axis
         out /= np.linalg.norm(out)
         tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
-        others = [-1] + [j for j in hand.link_index.values() if j not in tips]
+        others = frozenset([-1] + [j for j in hand.link_index.values() if j not in tips])
+        reach = {f: fingertip_reach_m(hand, f) for f in PINCH_FINGERS}
+        hand.reset(OPEN_POSE)
 
         def near(link: int, gap_m: float) -> bool:
             return bool(p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c))
+
+        def any_near(links: frozenset, gap_m: float) -> bool:
+            """Whether any of these links is within gap_m of the object: one query of the whole hand, the
+            same pairs as one query per link."""
+            return any(cp[4] in links for cp in p.getClosestPoints(obj, hand.body, gap_m, physicsClientId=c))
+
+        def gap(link: int) -> float:
+            cps = p.getClosestPoints(obj, hand.body, PREVIEW_GAP_RANGE_M, linkIndexB=link, physicsClientId=c)
+            return min((cp[8] for cp in cps), default=PREVIEW_GAP_RANGE_M)
 
         def deepest(link: int):
             """The link's deepest point on the object (PyBullet's closest-point tuple); None when apart."""
@@ -576,7 +618,10 @@ class HandEnv:
             """Preview the approach at the object's current pose: both fingertips touch, nothing else does.
             Returns the presentation's rank: NO_FIT, FITS, ANTIPODAL or CARRIES_WEIGHT."""
             pose = dict(OPEN_POSE)
-            hand.reset(pose)
+            # only the two proximal motors move in the preview: the rest of the hand stays as the search's first
+            # reset left it, open
+            for f in PINCH_FINGERS:
+                hand.reset_motor(f"{f}_proximal", pose[f"{f}_proximal"])
             if any(near(hand.fingertip_links[f], 0.001) for f in PINCH_FINGERS):
                 return NO_FIT  # handed between the open fingertips, not against one (it would start pressed)
             for f in PINCH_FINGERS:
@@ -585,13 +630,20 @@ class HandEnv:
                 for step in (PREVIEW_COARSE_STEP_RAD, PREVIEW_STEP_RAD):  # coarse, then back one step and fine
                     if step == PREVIEW_STEP_RAD and pose[motor] > OPEN_POSE[motor]:
                         pose[motor] = max(OPEN_POSE[motor], pose[motor] - PREVIEW_COARSE_STEP_RAD)
-                        hand.reset(pose)
+                        hand.reset_motor(motor, pose[motor])
                     while not near(tip, 0.0):
+                        # the grid angles ahead at which the fingertip cannot touch yet (it moves at most reach[f]
+                        # per radian): stepped over without a query, the same angles in the same additions
+                        for _ in range(max(0, int((gap(tip) - PREVIEW_SPARE_M) / (reach[f] * step)))):
+                            if pose[motor] >= hi:
+                                break
+                            pose[motor] = min(hi, pose[motor] + step)
                         if pose[motor] >= hi:
+                            hand.reset_motor(motor, pose[motor])  # the hand left as the step-by-step scan leaves it
                             return NO_FIT  # this fingertip closes past the object
                         pose[motor] = min(hi, pose[motor] + step)
                         hand.reset_motor(motor, pose[motor])
-            if any(near(j, 0.001) for j in others):
+            if any_near(others, 0.001):
                 return NO_FIT
             # the object must hang from the pinch: its centre (its centre of mass, uniform primitives) at least
             # HANG_M below the line through the two touch points, else it balances on the fingertips and
@@ -616,7 +668,7 @@ class HandEnv:
                     if point is None:
                         return ANTIPODAL  # the pressed fingertip passes the object: it would slide off it
                 pressed.append(point)
-            if any(near(j, 0.0) for j in others):
+            if any_near(others, 0.0):
                 # a phalanx reaches the object once the fingertips have sunk in (the thumb's middle phalanx on the
                 # sponge's top face): it pushes the object where no force sensor sees it
                 return ANTIPODAL

@@ -46,10 +46,6 @@ RATIO = {j: r for m in ("index_distal", "ring_little") for j, r in COUPLING[m]}
 WRAP_PRESS_LEVER_M = 0.0156
 #: A fingertip reading less than this (N) has lost contact (check_held).
 LOST_FORCE_N = 0.02
-#: Joint increment of the kinematic approach preview (rad): 0.5 mm of fingertip travel at 65 mm from the joint.
-PREVIEW_STEP_RAD = 0.008
-#: The preview first closes in steps of this (rad, 2.6 mm of fingertip travel: less than any object's width).
-PREVIEW_COARSE_STEP_RAD = 0.04
 
 
 def provenance(config: TrialConfig) -> dict:
