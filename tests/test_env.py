@@ -256,13 +256,12 @@ def test_the_fingertip_reach_bounds_how_far_the_proximal_joint_moves_the_fingert
     # fingertip is two capsules; each point of one lies within its radius of its axis segment, so the farthest of
     # the segments' ends from the proximal axis, plus the radius, is the shapes' farthest point
     from workbench.bullet import pybullet as p
-    from workbench.env import fingertip_reach_m
 
     with HandEnv() as env:
         env.reset(object_key="golf_ball", seed=0, observe=False)
         hand, c = env.world.hand, env.world.client
         for f in PINCH_FINGERS:
-            reach = fingertip_reach_m(hand, f)
+            reach = hand.fingertip_reach_m(f)
             joint, tip = hand.joint_index[f"{f}_1"], hand.fingertip_links[f]
             shapes = p.getCollisionShapeData(hand.body, tip, physicsClientId=c)
             assert {s[2] for s in shapes} == {p.GEOM_CAPSULE}
@@ -290,7 +289,7 @@ def test_the_fingertip_reach_bounds_how_far_the_proximal_joint_moves_the_fingert
 def test_the_presentation_search_stepping_over_angles_finds_what_the_step_by_step_scan_finds(key, monkeypatch):
     import math
 
-    import workbench.env as env_module
+    from workbench.hand import Hand
 
     def presentations() -> list:
         out = []
@@ -301,5 +300,5 @@ def test_the_presentation_search_stepping_over_angles_finds_what_the_step_by_ste
         return out
 
     fast = presentations()
-    monkeypatch.setattr(env_module, "fingertip_reach_m", lambda hand, finger: math.inf)  # no angle stepped over
+    monkeypatch.setattr(Hand, "fingertip_reach_m", lambda self, finger: math.inf)  # no angle stepped over
     assert repr(presentations()) == repr(fast)

@@ -53,8 +53,8 @@ PREVIEW_STEP_RAD = 0.008
 #: The preview first closes in steps of this (rad, 2.6 mm of fingertip travel: less than any object's width).
 PREVIEW_COARSE_STEP_RAD = 0.04
 #: The preview steps over the grid angles at which its fingertip cannot yet touch: those it reaches moving less than
-#: its gap to the object, less this (m, for Bullet's collision margins), and one step more; within this range
-#: (m) the gap is measured, beyond it taken as this.
+#: its gap to the object less this (m, for Bullet's collision margins; `Hand.fingertip_reach_m` bounds the move);
+#: within this range (m) the gap is measured, beyond it taken as this.
 PREVIEW_SPARE_M = 0.0002
 PREVIEW_GAP_RANGE_M = 0.05
 #: A presentation's rank in the operator's search (`HandEnv.clear_of_hand`): no fit; only the two fingertips
@@ -117,32 +117,6 @@ def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: flo
         if float(np.asarray(cp[7], float) @ push) < cos_cone * float(np.linalg.norm(push)):
             return False
     return True
-
-
-def fingertip_reach_m(hand, finger: str) -> float:
-    """An upper bound (m) on the distance from a finger's proximal flexion axis to any point of its fingertip's
-    collision shapes, whatever its distal joints' angles: the distances from the proximal joint to the next two
-    joints (the kinematic table), plus each shape's extent about the fingertip link's origin (its offset, which
-    PyBullet gives from the link's inertial frame, plus that frame's offset, plus half a capsule's length and its
-    radius, or a sphere's radius, or a box's full diagonal). Turning the proximal joint by a moves every point of
-    the fingertip by at most this times a."""
-    origins = hand._origins
-    arm = sum(float(np.linalg.norm(origins[f"{finger}_{k}"][0])) for k in (2, 3))
-    tip = hand.fingertip_links[finger]
-    inertial = float(np.linalg.norm(p.getDynamicsInfo(hand.body, tip, physicsClientId=hand.client)[3]))
-    extent = 0.0
-    for shape in p.getCollisionShapeData(hand.body, tip, physicsClientId=hand.client):
-        kind, dims, pos = shape[2], shape[3], shape[5]
-        if kind == p.GEOM_CAPSULE or kind == p.GEOM_CYLINDER:
-            size = 0.5 * dims[0] + dims[1]
-        elif kind == p.GEOM_SPHERE:
-            size = dims[0]
-        elif kind == p.GEOM_BOX:
-            size = float(np.linalg.norm(dims))  # whether PyBullet gives half or full extents
-        else:
-            raise SimulationError(f"fingertip_reach_m: fingertip shape of type {kind} has no bound here")
-        extent = max(extent, float(np.linalg.norm(pos)) + size)
-    return arm + inertial + extent
 
 
 class PhysicsDiverged(SimulationError):
@@ -594,7 +568,7 @@ class HandEnv:
         out /= np.linalg.norm(out)
         tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
         others = frozenset([-1] + [j for j in hand.link_index.values() if j not in tips])
-        reach = {f: fingertip_reach_m(hand, f) for f in PINCH_FINGERS}
+        reach = {f: hand.fingertip_reach_m(f) for f in PINCH_FINGERS}
         hand.reset(OPEN_POSE)
 
         def near(link: int, gap_m: float) -> bool:

@@ -35,7 +35,7 @@ import numpy as np
 
 from workbench import paths
 from workbench.bullet import pybullet as p
-from workbench.errors import ConfigError
+from workbench.errors import ConfigError, SimulationError
 from workbench.features import ENCODER_CHANNELS
 
 Finger = Literal["thumb", "index", "middle", "ring", "little"]
@@ -582,6 +582,30 @@ class Hand:
             rot = rot @ r0 @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             out.append((pos, rot))
         return out
+
+    def fingertip_reach_m(self, finger: str) -> float:
+        """An upper bound (m) on the distance from a finger's proximal flexion axis to any point of its fingertip's
+        collision shapes, whatever its distal joints' angles: the distances from the proximal joint to the next two
+        joints (the kinematic table), plus each shape's extent about the fingertip link's origin (its offset, which
+        PyBullet gives from the link's inertial frame, plus that frame's offset, plus half a capsule's length and
+        its radius, or a sphere's radius, or a box's full diagonal). Turning the proximal joint by a moves every
+        point of the fingertip by at most this times a (the presentation search, `HandEnv.clear_of_hand`)."""
+        arm = sum(float(np.linalg.norm(self._origins[f"{finger}_{k}"][0])) for k in (2, 3))
+        tip = self.fingertip_links[finger]
+        inertial = float(np.linalg.norm(p.getDynamicsInfo(self.body, tip, physicsClientId=self.client)[3]))
+        extent = 0.0
+        for shape in p.getCollisionShapeData(self.body, tip, physicsClientId=self.client):
+            kind, dims, pos = shape[2], shape[3], shape[5]
+            if kind == p.GEOM_CAPSULE or kind == p.GEOM_CYLINDER:
+                size = 0.5 * dims[0] + dims[1]
+            elif kind == p.GEOM_SPHERE:
+                size = dims[0]
+            elif kind == p.GEOM_BOX:
+                size = float(np.linalg.norm(dims))  # whether PyBullet gives half or full extents
+            else:
+                raise SimulationError(f"fingertip_reach_m: fingertip shape of type {kind} has no bound here")
+            extent = max(extent, float(np.linalg.norm(pos)) + size)
+        return arm + inertial + extent
 
     def link_position(self, link: str) -> np.ndarray:
         """World position (m) of a link frame, e.g. `r_hand_middle_1` (the proximal joint axis)."""
