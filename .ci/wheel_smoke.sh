@@ -55,9 +55,9 @@ step "$version"
 import sys
 from pathlib import Path
 
-import web
+import workbench.web as web
 import workbench
-from workbench import paths
+from workbench.core import paths
 
 repo = Path(sys.argv[1])
 site = Path(workbench.__file__).resolve().parent
@@ -79,7 +79,7 @@ EOF
 snapshot() { "$venv_python" - <<'EOF'
 from pathlib import Path
 
-import web
+import workbench.web as web
 import workbench
 
 for pkg in (workbench, web):

@@ -6,8 +6,8 @@ Run: python examples/01_single_trial.py [OBJECT] [CONDITION] [SEED]
 
 import sys
 
-from workbench.features import FEATURE_SETS
-from workbench.protocol import run_trial
+from workbench.protocol.features import FEATURE_SETS
+from workbench.protocol.trial import run_trial
 
 
 def main(argv: list[str]) -> int:

@@ -7,8 +7,8 @@ Run: python examples/02_collect_and_evaluate.py [OUT_DIR] [TRIALS]
 import sys
 from pathlib import Path
 
-from workbench.dataset import collect
-from workbench.experiments import evaluate
+from workbench.data.dataset import collect
+from workbench.learning.experiments import evaluate
 
 
 def main(argv: list[str]) -> int:

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import trimesh
 
-from workbench import settings
-from workbench.mesh_objects import describe
-from workbench.objects import add_mesh_object
-from workbench.protocol import run_trial
+from workbench.protocol import settings
+from workbench.objects.mesh import describe
+from workbench.objects.catalog import add_mesh_object
+from workbench.protocol.trial import run_trial
 
 
 def main(argv: list[str]) -> int:

@@ -10,8 +10,8 @@ Run: python examples/03_wrap_rank.py DATASET [CONDITION]
 
 import sys
 
-from workbench.experiments import effective_rank
-from workbench.schema import read_dataset
+from workbench.learning.experiments import effective_rank
+from workbench.data.schema import read_dataset
 
 
 def main(argv: list[str]) -> int:

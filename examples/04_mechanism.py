@@ -1,15 +1,15 @@
 """Why the stabilizer helps, measured on a dataset: spreads on the same placements, squeeze, taxels, outcomes.
 
-Shows `workbench.analysis.analyze` (what `workbench analyze DATASET` prints) on a dataset collected by
+Shows `workbench.learning.analysis.analyze` (what `workbench analyze DATASET` prints) on a dataset collected by
 `collect`, e.g. the one example 02 writes.
 Run: python examples/04_mechanism.py [DATASET]
 """
 
 import sys
 
-from workbench.analysis import analyze
-from workbench.analysis_report import format_analysis
-from workbench.dataset import read_dataset
+from workbench.learning.analysis import analyze
+from workbench.learning.analysis_report import format_analysis
+from workbench.data.dataset import read_dataset
 
 
 def main(argv: list[str]) -> int:

@@ -1,7 +1,7 @@
 """The paper's pinch as a scripted policy in gymnasium's action space: approach, then the force and object-position
 loops (the protocol's controllers) on the observation alone, then the squeeze; prints the squeezed taxels.
 
-Shows the gymnasium adapter (`workbench.gym_env`, the optional extra `gym`): `gym.make`, `reset(seed=...,
+Shows the gymnasium adapter (`workbench.sim.gym`, the optional extra `gym`): `gym.make`, `reset(seed=...,
 options={"object": ...})`, flat observations read by part, motor commands turned into actions. The benchmark
 condition's references: alpha_o^r is the object position at first contact, the other motors stay open.
 Run: python examples/05_gym_scripted_pinch.py [OBJECT] [SEED]
@@ -12,17 +12,17 @@ import sys
 import gymnasium as gym
 import numpy as np
 
-import workbench.gym_env  # noqa: F401 - registers the environment
-from workbench.controllers import ForceController, ForceControllerConfig, GripController, GripControllerConfig
-from workbench.env import OPEN_POSE
-from workbench.protocol import ProtocolConfig
+import workbench.sim.gym  # noqa: F401 - registers the environment
+from workbench.protocol.controllers import ForceController, ForceControllerConfig, GripController, GripControllerConfig
+from workbench.sim.env import OPEN_POSE
+from workbench.protocol.trial import ProtocolConfig
 
 
 def main(argv: list[str]) -> int:
     key = argv[0] if argv else "tennis_ball"
     seed = int(argv[1]) if len(argv) > 1 else 0
     pc = ProtocolConfig()
-    env = gym.make(workbench.gym_env.ENV_ID, max_ticks=400)
+    env = gym.make(workbench.sim.gym.ENV_ID, max_ticks=400)
     adapter = env.unwrapped
     obs, info = env.reset(seed=seed, options={"object": key})
     fingers = {"thumb": 0, "middle": 2}  # their places in the force estimates

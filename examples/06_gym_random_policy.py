@@ -10,13 +10,13 @@ import sys
 
 import gymnasium as gym
 
-import workbench.gym_env  # noqa: F401 - registers the environment
+import workbench.sim.gym  # noqa: F401 - registers the environment
 
 
 def main(argv: list[str]) -> int:
     episodes = int(argv[0]) if argv else 3
     ticks = int(argv[1]) if len(argv) > 1 else 100
-    env = gym.make(workbench.gym_env.ENV_ID, max_ticks=ticks)
+    env = gym.make(workbench.sim.gym.ENV_ID, max_ticks=ticks)
     env.action_space.seed(0)
     objects = ("tennis_ball", "sponge", "tomato_soup_can")
     for episode in range(episodes):

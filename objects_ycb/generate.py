@@ -33,9 +33,9 @@ sys.path.insert(0, str(HERE))
 import ycb_shapes  # noqa: E402  (beside this script: the YCB-style surfaces)
 
 # the contact model (README.md, "Softness model") is defined once, in the package, which user mesh objects share
-from workbench.mesh_objects import RIGID_STIFFNESS_N_PER_M  # noqa: E402
-from workbench.mesh_objects import contact_parameters as _contact_from_stiffness  # noqa: E402
-from workbench.sdf import BULLET_MESH_MARGIN_M  # noqa: E402
+from workbench.objects.mesh import RIGID_STIFFNESS_N_PER_M  # noqa: E402
+from workbench.objects.mesh import contact_parameters as _contact_from_stiffness  # noqa: E402
+from workbench.objects.sdf import BULLET_MESH_MARGIN_M  # noqa: E402
 
 CATALOG_FORMAT = 1
 

@@ -11,7 +11,7 @@ concave in profile, so it takes several slabs; the other fruits are one hull: th
 cavity, the calyx, the peach's and plum's suture crease, which the pinch does not reach or the pad bridges),
 each vertex moved 1 mm inward along its normal (PyBullet's convex margin) so that the contact surface is the
 true size. The taxels feel the
-full mesh through `workbench.sdf.GridSDF`.
+full mesh through `workbench.objects.sdf.GridSDF`.
 
 The cup, the two round cans and the potted meat can are not star-shaped (recessed end panels, the cup's inside):
 `SWEPT` builds them by sweeping a (rho, z) outline round a rounded-rectangle section (`swept_mesh`), with their

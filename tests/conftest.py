@@ -18,9 +18,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.features import FEATURE_COLUMNS
-from workbench.protocol import TrialConfig
-from workbench.results import TrialResult
+from workbench.protocol.features import FEATURE_COLUMNS
+from workbench.protocol.trial import TrialConfig
+from workbench.protocol.results import TrialResult
 
 #: The objects of the synthetic datasets (`write_dataset`).
 OBJECTS = ("apple", "orange", "tennis_ball", "sponge")
@@ -85,7 +85,7 @@ class IdleWorker:
 #: The stand-in `workbench --result PATH COMMAND ...`: writes the files and the outcome it is told, exits so.
 _FAKE_COMMAND = """
 import json, os, pathlib, sys
-from workbench.cli import write_result
+from workbench.core.command_result import write_result
 result, command, plan = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
 for path, text in plan["files"].items():
     pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -103,15 +103,15 @@ sys.exit(plan["exit_code"])
 
 @pytest.fixture
 def fake_command(monkeypatch):
-    """Replace the `workbench` command that `web.background`'s jobs start by a stand-in.
+    """Replace the `workbench` command that `workbench.web.background`'s jobs start by a stand-in.
 
     Call the fixture's value with what the stand-in does: `files` (path -> text to write, e.g. the dataset a
-    collection makes), `outcome` (the keyword arguments of `workbench.cli.write_result`, or None: no outcome
+    collection makes), `outcome` (the keyword arguments of `workbench.core.command_result.write_result`, or None: no outcome
     file, as if it were killed), `raw` (text written as the outcome file instead), `exit_code` (negative:
     killed by that signal). Returns the
     argv of the last job started (the real command's arguments follow the stand-in's script).
     """
-    from web import background
+    from workbench.web import background
 
     started: list[list[str]] = []
 

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from conftest import SEEN, stand_in_trial
-from workbench.ablate import (
+from workbench.learning.ablate import (
     ENCODER_NOISE_PATH,
     LAYER_VARIANTS,
     AblationSettings,
@@ -13,9 +13,9 @@ from workbench.ablate import (
     has_setting,
     with_setting,
 )
-from workbench.ablation_report import format_ablation, write_ablation_plots
-from workbench.errors import ConfigError
-from workbench.protocol import TrialConfig
+from workbench.learning.ablation_report import format_ablation, write_ablation_plots
+from workbench.core.errors import ConfigError
+from workbench.protocol.trial import TrialConfig
 
 
 def test_with_setting_replaces_a_nested_field_and_names_bad_paths():

@@ -7,11 +7,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.analysis import analyze
-from workbench.analysis_report import format_analysis
-from workbench.cli import main
-from workbench.errors import DatasetError
-from workbench.features import FEATURE_COLUMNS, THETA_WRAP
+from workbench.learning.analysis import analyze
+from workbench.learning.analysis_report import format_analysis
+from workbench.commands.cli import main
+from workbench.core.errors import DatasetError
+from workbench.protocol.features import FEATURE_COLUMNS, THETA_WRAP
 
 PHASE_COLUMNS = [f"t_{p}_end_s" for p in ("open", "place", "approach", "stabilize", "squeeze", "wrap")]
 SOFTNESS = {"apple": "hard", "sponge": "soft"}
@@ -111,7 +111,7 @@ def test_effective_rank_counts_the_directions_above_the_threshold():
 
 
 def test_cli_writes_the_report_json_and_plots(tmp_path, capsys, monkeypatch):
-    import workbench.analysis as analysis
+    import workbench.learning.analysis as analysis
 
     path = tmp_path / "d.parquet"
     _dataset().to_parquet(path)

@@ -1,4 +1,4 @@
-"""The one atomic writer and the one JSON converter (workbench/atomic.py)."""
+"""The one atomic writer and the one JSON converter (workbench/core/atomic.py)."""
 
 import enum
 import json
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.atomic import (
+from workbench.core.atomic import (
     TMP_SUFFIX,
     jsonable,
     write_atomic,

@@ -3,7 +3,7 @@ printed, never asserted)."""
 
 import pytest
 
-from workbench import bench
+from workbench.commands import bench
 
 
 @pytest.mark.slow

@@ -10,9 +10,9 @@ a contract (the thin sponge, pinched across its 72 mm side, slips out of the thu
 import numpy as np
 import pytest
 
-from workbench.objects import load_catalog
-from workbench.env import HandEnv
-from workbench.protocol import ProtocolConfig, ScriptedProtocol, TrialConfig
+from workbench.objects.catalog import load_catalog
+from workbench.sim.env import HandEnv
+from workbench.protocol.trial import ProtocolConfig, ScriptedProtocol, TrialConfig
 
 #: Each of the 30 objects held in a closed pinch in PyBullet (seconds each).
 pytestmark = pytest.mark.slow

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 import workbench
-from workbench.cli import COMMANDS, main
+from workbench.commands.cli import COMMANDS, main
 
 
 def test_version_is_the_package_version(capsys):
@@ -25,7 +25,7 @@ def test_version_matches_the_installed_distribution():
 
 
 def test_the_console_entry_point_prints_the_version_and_the_commands():
-    done = subprocess.run([sys.executable, "-m", "workbench.cli", "--help"], capture_output=True, text=True,
+    done = subprocess.run([sys.executable, "-m", "workbench.commands.cli", "--help"], capture_output=True, text=True,
                           check=True)
     assert "--version" in done.stdout and all(name in done.stdout for name in COMMANDS)
 
@@ -76,7 +76,7 @@ def test_result_file_of_a_usage_error(tmp_path, capsys):
 
 
 def test_result_file_of_a_runner_that_returns_a_summary(tmp_path, monkeypatch):
-    from workbench import dataset
+    from workbench.data import dataset
 
     def run(args):
         return {"text": "3 trials", "files": [tmp_path / "d.parquet"], "rate": float("nan")}
@@ -90,7 +90,7 @@ def test_result_file_of_a_runner_that_returns_a_summary(tmp_path, monkeypatch):
 
 
 def test_result_file_of_a_bug_names_it_and_the_traceback_still_propagates(tmp_path, monkeypatch):
-    from workbench import dataset
+    from workbench.data import dataset
 
     def run(args):
         raise ValueError("boom")

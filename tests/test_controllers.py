@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from workbench.controllers import PID, PIDConfig, GripController, min_jerk, object_position_rad, split_setpoints
-from workbench.errors import ConfigError
-from workbench.stable_grasp import StableGraspModel
+from workbench.protocol.controllers import PID, PIDConfig, GripController, min_jerk, object_position_rad, split_setpoints
+from workbench.core.errors import ConfigError
+from workbench.protocol.stable_grasp import StableGraspModel
 
 
 def test_pid_step_response_of_a_first_order_plant():

@@ -25,9 +25,9 @@ import pandas as pd
 import pytest
 
 import workbench
-from workbench import dataset
-from workbench.cli import main
-from workbench.dataset import (
+from workbench.data import dataset
+from workbench.commands.cli import main
+from workbench.data.dataset import (
     BASE_COLUMNS,
     EXTRA_PREFIX,
     collect,
@@ -38,10 +38,10 @@ from workbench.dataset import (
     series_path,
     trial_seed,
 )
-from workbench.errors import ConfigError, DatasetError, UnknownObjectError, WorkbenchError
-from workbench.features import FEATURE_COLUMNS
-from workbench.objects import Catalog, load_catalog
-from workbench.results import CONDITIONS, PHASES, PLACEMENT_COLUMNS, TrialResult
+from workbench.core.errors import ConfigError, DatasetError, UnknownObjectError, WorkbenchError
+from workbench.protocol.features import FEATURE_COLUMNS
+from workbench.objects.catalog import Catalog, load_catalog
+from workbench.protocol.results import CONDITIONS, PHASES, PLACEMENT_COLUMNS, TrialResult
 
 TESTS_DIR = Path(__file__).resolve().parent
 REPO = TESTS_DIR.parent
@@ -165,7 +165,7 @@ def test_trial_seed_is_stable_and_distinct():
     seeds = {trial_seed(s, k, i) for s in (0, 1) for k in ("apple", "orange", "prune") for i in range(20)}
     assert len(seeds) == 2 * 3 * 20
     assert all(0 <= s < 2**32 for s in seeds)
-    code = "from workbench.dataset import trial_seed; print(trial_seed(7, 'apple', 3))"
+    code = "from workbench.data.dataset import trial_seed; print(trial_seed(7, 'apple', 3))"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env={**os.environ, "PYTHONHASHSEED": "123"})  # fmt: skip
     assert int(other.stdout) == trial_seed(7, "apple", 3)
@@ -175,9 +175,9 @@ def test_demonstration_and_evaluation_seed_streams_are_disjoint():
     # The stable-grasp model must not be fitted on the placements of the trials it is evaluated on: for the same
     # (seed, object, index) the two domains give different seeds, and no demonstration seed is any evaluation
     # trial's seed.
-    from workbench.demonstrate import DEMO_OBJECTS
-    from workbench.objects import load_catalog
-    from workbench.operator import draw_placement
+    from workbench.protocol.demonstrate import DEMO_OBJECTS
+    from workbench.objects.catalog import load_catalog
+    from workbench.sim.presentation import draw_placement
 
     keys = [s.key for s in load_catalog().select("all")]
     evaluation = {trial_seed(s, k, i) for s in (0, 1) for k in keys for i in range(20)}
@@ -200,7 +200,7 @@ def test_demonstration_and_evaluation_seed_streams_are_disjoint():
 
 
 def test_demonstrate_uses_the_demonstration_domain(monkeypatch, tmp_path):
-    import workbench.demonstrate as demonstrate
+    import workbench.protocol.demonstrate as demonstrate
 
     seen = []
     monkeypatch.setattr(demonstrate, "_judge", lambda task: seen.append(task[1]) or {
@@ -519,7 +519,7 @@ def _env() -> dict[str, str]:
 @pytest.mark.slow
 def test_kill_9_then_resume(tmp_path, keys):
     out = tmp_path / "k" / "d.parquet"
-    argv = [sys.executable, "-m", "workbench.cli", "collect", "--objects", ",".join(keys), "--trials", "8",
+    argv = [sys.executable, "-m", "workbench.commands.cli", "collect", "--objects", ",".join(keys), "--trials", "8",
             "--out", str(out), "--workers", "2", "--trial-fn", "test_dataset:slow_fake_trial",
             "--no-progress"]  # fmt: skip
     total = len(keys) * 2 * 8
@@ -574,7 +574,7 @@ def test_real_trials_through_the_collector(tmp_path):
     keys = load_catalog().keys[:1]
     out = tmp_path / "real" / "d.parquet"
     first = collect(objects=keys, trials=2, conditions="benchmark", out=out, workers=2, progress=False)
-    assert first.attrs["workbench"]["trial_fn"] == "workbench.protocol:run_trial"
+    assert first.attrs["workbench"]["trial_fn"] == "workbench.protocol.trial:run_trial"
     assert first.attrs["workbench"]["config"]["protocol"]["control_period_s"] > 0
     parts = sorted(parts_dir(out).glob("*.row.json"))
     parts[0].unlink()

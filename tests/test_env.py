@@ -5,12 +5,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.env import FINGERTIP_ORDER, PINCH_FINGERS, HandEnv, Observation
-from workbench.errors import ConfigError, WorkbenchError
-from workbench.features import ENCODER_CHANNELS
-from workbench.hand import MOTORS
-from workbench.objects import load_catalog
-from workbench.protocol import TrialConfig, run_trial
+from workbench.sim.env import FINGERTIP_ORDER, PINCH_FINGERS, HandEnv, Observation
+from workbench.core.errors import ConfigError, WorkbenchError
+from workbench.protocol.features import ENCODER_CHANNELS
+from workbench.sim.hand import MOTORS
+from workbench.objects.catalog import load_catalog
+from workbench.protocol.trial import TrialConfig, run_trial
 
 CLOSE = {"thumb_proximal": 0.15, "middle_proximal": 0.15}
 
@@ -168,7 +168,7 @@ def _cp(on_fingertip, normal):
 
 
 def test_a_pinch_is_antipodal_when_the_touch_line_lies_in_both_friction_cones():
-    from workbench.env import pinch_is_antipodal
+    from workbench.sim.env import pinch_is_antipodal
 
     # opposed flat faces, touches facing each other: holds at any friction
     faces = (_cp((-0.03, 0, 0), (1, 0, 0)), _cp((0.03, 0, 0), (-1, 0, 0)))
@@ -191,7 +191,7 @@ def test_a_pinch_is_antipodal_when_the_touch_line_lies_in_both_friction_cones():
 def test_a_pinch_on_the_cones_edge_holds_no_load_but_not_the_objects_weight():
     import math
 
-    from workbench.env import pinch_is_antipodal
+    from workbench.sim.env import pinch_is_antipodal
 
     def across(tilt_deg, width=0.073):  # opposed faces (normals along x), the touches offset sideways (y)
         dy = width * math.tan(math.radians(tilt_deg))
@@ -210,7 +210,7 @@ def test_a_pinch_on_the_cones_edge_holds_no_load_but_not_the_objects_weight():
 
 
 def test_the_penetration_of_a_pressed_fingertip_balances_the_densified_contact_spring():
-    from workbench.world import SoftnessConfig
+    from workbench.sim.world import SoftnessConfig
 
     cfg = SoftnessConfig()
     assert cfg.penetration_m(4.0, 2.0e5, 0.07) == 4.0 / 2.0e5  # rigid: the linear spring
@@ -232,7 +232,7 @@ def test_a_physics_step_at_which_the_explicit_tendons_diverge_fails_the_trial_an
     import re
     from dataclasses import replace
 
-    from workbench.env import HAND_OSCILLATION_RAD_S, PhysicsDiverged
+    from workbench.sim.env import HAND_OSCILLATION_RAD_S, PhysicsDiverged
 
     cfg = TrialConfig()
     wide = replace(cfg, world=replace(cfg.world, physics=replace(cfg.world.physics, time_step_s=0.0025)))
@@ -255,7 +255,7 @@ def test_the_fingertip_reach_bounds_how_far_the_proximal_joint_moves_the_fingert
     # the presentation search steps over grid angles on this bound: it must hold at every distal angle. The
     # fingertip is two capsules; each point of one lies within its radius of its axis segment, so the farthest of
     # the segments' ends from the proximal axis, plus the radius, is the shapes' farthest point
-    from workbench.bullet import pybullet as p
+    from workbench.core.bullet import pybullet as p
 
     with HandEnv() as env:
         env.reset(object_key="golf_ball", seed=0, observe=False)
@@ -289,7 +289,7 @@ def test_the_fingertip_reach_bounds_how_far_the_proximal_joint_moves_the_fingert
 def test_the_presentation_search_stepping_over_angles_finds_what_the_step_by_step_scan_finds(key, monkeypatch):
     import math
 
-    from workbench.hand import Hand
+    from workbench.sim.hand import Hand
 
     def presentations() -> list:
         out = []

@@ -5,7 +5,7 @@ import runpy
 import pytest
 
 
-from workbench import paths
+from workbench.core import paths
 
 #: The examples run real trials and collections.
 pytestmark = pytest.mark.slow

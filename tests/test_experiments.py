@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 import scipy.stats
 
-from workbench import cli
-from workbench.errors import ConfigError, DatasetError
-from workbench.experiments import (
+from workbench.commands import cli
+from workbench.core.errors import ConfigError, DatasetError
+from workbench.learning.experiments import (
     CrossValidationResult,
     compare,
     effective_rank,
@@ -19,9 +19,9 @@ from workbench.experiments import (
     mcnemar_exact_p,
     validate_dataset,
 )
-from workbench.features import FEATURE_COLUMNS, FEATURE_SETS, THETA_WRAP
-from workbench.schema import read_dataset
-from workbench.plots import BARS_NAME, CURVE_NAME, confusion_name
+from workbench.protocol.features import FEATURE_COLUMNS, FEATURE_SETS, THETA_WRAP
+from workbench.data.schema import read_dataset
+from workbench.learning.plots import BARS_NAME, CURVE_NAME, confusion_name
 
 OBJECTS = ("apple", "orange", "tennis_ball", "tea_box", "sponge", "soccer_ball")
 YCB = {"apple", "orange", "tennis_ball", "tea_box"}
@@ -307,7 +307,7 @@ def test_bad_settings_raise_config_error(dataset):
 
 
 def test_tau_is_standardized_within_each_trial_as_the_icub_code_does():
-    from workbench.features import TAU, feature_matrix, feature_rows, normalize_tau
+    from workbench.protocol.features import TAU, feature_matrix, feature_rows, normalize_tau
 
     rng = np.random.default_rng(4)
     counts = rng.uniform(0, 200, size=(3, 24))

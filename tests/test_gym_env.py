@@ -8,9 +8,9 @@ gym = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from workbench.errors import ConfigError  # noqa: E402
-from workbench.gym_env import ENV_ID, OBSERVATION_LAYOUT, HandGymEnv  # noqa: E402
-from workbench.hand import MOTORS  # noqa: E402
+from workbench.core.errors import ConfigError  # noqa: E402
+from workbench.sim.gym import ENV_ID, OBSERVATION_LAYOUT, HandGymEnv  # noqa: E402
+from workbench.sim.hand import MOTORS  # noqa: E402
 
 
 def test_passes_gymnasiums_environment_checker():
@@ -55,7 +55,7 @@ def test_a_closing_pinch_is_rewarded_once_the_operator_lets_go():
     env = HandGymEnv(object_key="tennis_ball", max_ticks=200)
     try:
         env.reset(seed=2)
-        from workbench.env import OPEN_POSE
+        from workbench.sim.env import OPEN_POSE
 
         close = env.action_of({**OPEN_POSE, "thumb_proximal": 0.12, "middle_proximal": 0.12, "index_proximal": 0.0})
         rewards, held = [], []

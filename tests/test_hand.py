@@ -8,12 +8,12 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from workbench import paths
-from workbench.errors import ConfigError
-from workbench.features import ENCODER_CHANNELS
-from workbench.hand import COUPLING, ELASTIC_MOTORS, MOTORS, VOLTAGE_MOTORS, EncoderConfig, HandConfig, \
+from workbench.core import paths
+from workbench.core.errors import ConfigError
+from workbench.protocol.features import ENCODER_CHANNELS
+from workbench.sim.hand import COUPLING, ELASTIC_MOTORS, MOTORS, VOLTAGE_MOTORS, EncoderConfig, HandConfig, \
     MotorModelConfig, TendonConfig
-from workbench.world import PhysicsConfig, World, WorldConfig
+from workbench.sim.world import PhysicsConfig, World, WorldConfig
 
 REFERENCE = paths.ROOT.parent / "shared" / "reference" / "icub_hand_v2_joints.csv"
 

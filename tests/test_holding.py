@@ -6,10 +6,10 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from workbench.dataset import trial_seed
-from workbench.env import HANG_M, OPEN_POSE, PINCH_FINGERS, HandEnv
-from workbench.operator import draw_placement
-from workbench.protocol import ProtocolConfig, TrialConfig, run_trial
+from workbench.data.dataset import trial_seed
+from workbench.sim.env import HANG_M, OPEN_POSE, PINCH_FINGERS, HandEnv
+from workbench.sim.presentation import draw_placement
+from workbench.protocol.trial import ProtocolConfig, TrialConfig, run_trial
 
 #: Real trials and presentations in PyBullet.
 pytestmark = pytest.mark.slow
@@ -81,8 +81,8 @@ def test_a_trial_without_contact_says_how_far_the_fingertip_stayed():
 
 
 def test_placement_is_drawn_around_the_pinch_point_of_the_objects_width():
-    from workbench.errors import ConfigError
-    from workbench.operator import OperatorConfig, pinch_frame
+    from workbench.core.errors import ConfigError
+    from workbench.sim.presentation import OperatorConfig, pinch_frame
 
     thumb, middle = np.array([0.0, 0.0, 0.2]), np.array([0.09, 0.0, 0.2])
     centre = np.array([0.046, -0.009, 0.197])  # where the pads meet a 27 mm cube: across and below the open line
@@ -126,7 +126,7 @@ def test_the_duck_is_handed_over_with_an_antipodal_pinch_and_held(k):
 def test_the_presentation_orientations_share_one_composition():
     from scipy.spatial.transform import Rotation
 
-    from workbench.operator import Placement, level_orientation, pinch_frame, presentation_orientation, \
+    from workbench.sim.presentation import Placement, level_orientation, pinch_frame, presentation_orientation, \
         square_orientation
 
     thumb, middle = np.array([0.01, -0.03, 0.2]), np.array([0.05, 0.02, 0.21])
@@ -150,7 +150,7 @@ def test_the_presentation_orientations_keep_their_bits():
     instead changes a quaternion's last bits (and so a presentation), so a zero turn is left out."""
     from scipy.spatial.transform import Rotation
 
-    from workbench.operator import Placement, level_orientation, pinch_frame, presentation_orientation, \
+    from workbench.sim.presentation import Placement, level_orientation, pinch_frame, presentation_orientation, \
         square_orientation
 
     rng = np.random.default_rng(20000)

@@ -8,8 +8,8 @@ from sklearn.exceptions import NotFittedError
 from sklearn.kernel_ridge import KernelRidge
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from workbench.errors import ConfigError
-from workbench.krls import (
+from workbench.core.errors import ConfigError
+from workbench.learning.krls import (
     EIGENVALUE_FLOOR,
     KernelRLSClassifier,
     lambda_guesses,

@@ -46,7 +46,7 @@ def test_every_package_of_the_checkout_is_in_the_wheel():
 
 
 def test_the_readmes_command_table_lists_every_command_and_no_other():
-    from workbench.cli import COMMANDS
+    from workbench.commands.cli import COMMANDS
 
     text = (REPO / "README.md").read_text(encoding="utf-8")
     table = text.split("## Commands", 1)[1].split("\n## ", 1)[0]

@@ -13,12 +13,12 @@ import pytest
 import trimesh
 
 from conftest import collision_extent
-from workbench.cli import main
-from workbench.errors import CatalogError
-from workbench.mesh_objects import GENERATED_DIR, contact_parameters
-from workbench.objects import add_mesh_object, load_catalog, load_object, open_catalog
-from workbench.protocol import TrialConfig, run_trial
-from workbench.sdf import object_mesh
+from workbench.commands.cli import main
+from workbench.core.errors import CatalogError
+from workbench.objects.mesh import GENERATED_DIR, contact_parameters
+from workbench.objects.catalog import add_mesh_object, load_catalog, load_object, open_catalog
+from workbench.protocol.trial import TrialConfig, run_trial
+from workbench.objects.sdf import object_mesh
 
 
 def box_mm(path: Path, extents_mm=(40.0, 60.0, 90.0)) -> Path:
@@ -223,9 +223,9 @@ def test_the_fingertips_feel_a_mesh_object_through_its_grid_sdf(tmp_path):
     """A mesh object's signed distance (the taxel model's geometry) is its mesh's: a sphere mesh reads as a sphere."""
     import trimesh
 
-    from workbench.objects import add_mesh_object
-    from workbench.objects import open_catalog
-    from workbench.sdf import GridSDF, sdf_for
+    from workbench.objects.catalog import add_mesh_object
+    from workbench.objects.catalog import open_catalog
+    from workbench.objects.sdf import GridSDF, sdf_for
 
     mesh_file = tmp_path / "ball.stl"
     trimesh.creation.icosphere(subdivisions=4, radius=0.02).export(mesh_file)

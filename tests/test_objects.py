@@ -16,10 +16,10 @@ import pybullet as p
 import pytest
 
 from conftest import collision_extent
-from workbench import paths
-from workbench.cli import main as cli_main
-from workbench.errors import CatalogError, ConfigError, SimulationError, UnknownObjectError
-from workbench.objects import (
+from workbench.core import paths
+from workbench.commands.cli import main as cli_main
+from workbench.core.errors import CatalogError, ConfigError, SimulationError, UnknownObjectError
+from workbench.objects.catalog import (
     SHAPES, SOFTNESS, Catalog, ObjectSpec, load_catalog, load_object, object_pose, set_object_pose,
 )
 

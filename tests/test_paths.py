@@ -22,10 +22,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import web
+import workbench.web as web
 import workbench
-from workbench import paths
-from workbench.objects import load_catalog
+from workbench.core import paths
+from workbench.objects.catalog import load_catalog
 
 REPO = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
@@ -69,7 +69,8 @@ def _wheel_files() -> dict[str, set[Path]]:
 
 def test_the_wheel_keeps_the_repository_layout_under_workbench_assets():
     """paths.py reads the wheel's copy with the repository's relative paths: the mapping must preserve them."""
-    mapping = PYPROJECT["package-dir"]
+    mapping = dict(PYPROJECT["package-dir"])
+    assert mapping.pop("workbench.web") == "web"  # the UI's code, shipped inside the one top-level package
     assert set(mapping) == set(PYPROJECT["package-data"]) and set(mapping) <= set(PYPROJECT["packages"])
     for package, folder in mapping.items():
         assert package == "workbench.assets." + folder.replace("/", "."), (package, folder)
@@ -114,10 +115,11 @@ def test_outputs_default_to_the_current_directory_and_per_user_dirs(monkeypatch,
 
 
 def test_the_commands_default_outputs_follow_the_current_directory(monkeypatch, tmp_path):
-    from web.app import ServeConfig
-    from workbench import demonstrate, reproduce
-    from workbench.cli import main
-    from workbench.stable_grasp import StableGraspModel
+    from workbench.web.app import ServeConfig
+    from workbench.protocol import demonstrate
+    from workbench.learning import reproduce
+    from workbench.commands.cli import main
+    from workbench.protocol.stable_grasp import StableGraspModel
 
     monkeypatch.chdir(tmp_path)
     calls = {}
@@ -163,7 +165,7 @@ def test_no_command_writes_under_the_package(tmp_path):
            "MPLBACKEND": "Agg"}
 
     def workbench_cli(*args: str) -> None:
-        done = subprocess.run([sys.executable, "-m", "workbench.cli", *args], cwd=work, env=env,
+        done = subprocess.run([sys.executable, "-m", "workbench.commands.cli", *args], cwd=work, env=env,
                               capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, f"workbench {' '.join(args)}: {done.stderr[-2000:]}"
 
@@ -175,7 +177,7 @@ def test_no_command_writes_under_the_package(tmp_path):
     workbench_cli("collect", "--objects", "tennis_ball,plum", "--trials", "5", "--conditions", "benchmark",
                   "--workers", "2", "--out", "runs/d.parquet", "--no-progress")
     workbench_cli("evaluate", "runs/d.parquet", "--out", "plots", "--json", "report.json", "--curve-repeats", "1")
-    server = subprocess.Popen([sys.executable, "-m", "workbench.cli", "serve", "--port", "0"], cwd=work, env=env,
+    server = subprocess.Popen([sys.executable, "-m", "workbench.commands.cli", "serve", "--port", "0"], cwd=work, env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in server.stdout], daemon=True).start()

@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from workbench.cli import main
-from workbench.errors import ConfigError, UnknownObjectError
-from workbench.features import ENCODER_CHANNELS, FEATURE_COLUMNS, THETA_WRAP
-from workbench.protocol import ProtocolConfig, TrialConfig, WrapStop, run_trial
-from workbench.results import PHASES
-from workbench.world import World, WorldConfig
+from workbench.commands.cli import main
+from workbench.core.errors import ConfigError, UnknownObjectError
+from workbench.protocol.features import ENCODER_CHANNELS, FEATURE_COLUMNS, THETA_WRAP
+from workbench.protocol.trial import ProtocolConfig, TrialConfig, WrapStop, run_trial
+from workbench.protocol.results import PHASES
+from workbench.sim.world import World, WorldConfig
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +54,8 @@ def test_series_is_sampled_at_the_control_period_and_tracks_the_grip(stab_trial)
 
 
 def test_tau_is_the_mean_of_the_reads_of_the_squeezes_tactile_window(monkeypatch):
-    from workbench.features import TAU
-    from workbench.protocol import ScriptedProtocol
+    from workbench.protocol.features import TAU
+    from workbench.protocol.trial import ScriptedProtocol
 
     reads = []
     sense = ScriptedProtocol.sense
@@ -167,7 +167,7 @@ def test_without_the_force_loops_the_squeeze_force_follows_the_objects_stiffness
 
 @pytest.mark.slow
 def test_benchmark_with_the_model_mean_theta_np():
-    from workbench.stable_grasp import StableGraspModel
+    from workbench.protocol.stable_grasp import StableGraspModel
 
     r = run_trial("apple", "benchmark", seed=2,
                   config=TrialConfig(protocol=ProtocolConfig(benchmark_theta_np="model_mean")))
@@ -265,8 +265,8 @@ def test_the_distal_closure_restarts_touched_fingers_and_stops_them_on_a_stall_o
 
 
 def test_a_stalled_fingers_press_is_sized_at_the_pad_through_the_tendon():
-    from workbench.hand import TendonConfig
-    from workbench.protocol import WRAP_PRESS_LEVER_M, wrap_press_rad
+    from workbench.sim.hand import TendonConfig
+    from workbench.protocol.trial import WRAP_PRESS_LEVER_M, wrap_press_rad
 
     pc, tendon = ProtocolConfig(), TendonConfig()
     for ratio in (0.5, 1 / 3):
@@ -307,9 +307,9 @@ def test_the_ring_little_motor_presses_with_at_most_the_enclosure_voltages_torqu
     # ground truth at every wrap tick: the shared motor's six tendons never load it beyond the bound
     # (wrap_ring_little_duty x stall torque), however far its target leads; it does reach the bound once a
     # finger is blocked
-    from workbench.env import HandEnv
-    from workbench.hand import COUPLING
-    from workbench.protocol import ScriptedProtocol
+    from workbench.sim.env import HandEnv
+    from workbench.sim.hand import COUPLING
+    from workbench.protocol.trial import ScriptedProtocol
 
     env = HandEnv()
     hand = env.hand

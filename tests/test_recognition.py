@@ -4,9 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.errors import ConfigError, DatasetError
-from workbench.features import FEATURE_COLUMNS, FEATURE_SETS, THETA_GRASP_INIT
-from workbench.recognition import PHASE_FEATURE_SETS, Recognizer
+from workbench.core.errors import ConfigError, DatasetError
+from workbench.protocol.features import FEATURE_COLUMNS, FEATURE_SETS, THETA_GRASP_INIT
+from workbench.learning.recognition import PHASE_FEATURE_SETS, Recognizer
 
 OBJECTS = ("apple", "orange", "tennis_ball", "tea_box", "sponge", "plum")
 

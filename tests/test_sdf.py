@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from workbench.errors import ConfigError
-from workbench.objects import load_catalog
-from workbench.sdf import BoxSDF, CylinderSDF, EllipsoidSDF, GridSDF, SphereSDF, sdf_for
+from workbench.core.errors import ConfigError
+from workbench.objects.catalog import load_catalog
+from workbench.objects.sdf import BoxSDF, CylinderSDF, EllipsoidSDF, GridSDF, SphereSDF, sdf_for
 
 CATALOG = load_catalog()
 #: The swept YCB-style shapes (cans, the cup, the potted meat can; objects_ycb/ycb_shapes.py SWEPT).
@@ -41,7 +41,7 @@ def test_analytic_sdf_matches_trimesh_on_the_generated_mesh(spec):
         # GridSDF: trilinear on a MESH_GRID_SPACING_M grid. Smooth surface: h^2 kappa / 8 (micrometres); where the
         # distance field kinks (inside a lemon's pointed end, over a crease's ridge) the interpolation of a
         # 1-Lipschitz field can err by up to h / 2. Both bounds are checked.
-        from workbench.sdf import MESH_GRID_SPACING_M
+        from workbench.objects.sdf import MESH_GRID_SPACING_M
 
         err = np.abs(d - expected)
         assert err.max() < MESH_GRID_SPACING_M / 2, err.max()
@@ -175,8 +175,8 @@ def test_grid_sdf_read_equals_the_row_wise_reference(key):
 def test_a_cached_grid_reads_back_bit_for_bit_without_rebuilding(tmp_path, monkeypatch):
     import trimesh
 
-    import workbench.sdf as sdf_module
-    from workbench.sdf import GridSDF, cached_grid_sdf, grid_cache_key
+    import workbench.objects.sdf as sdf_module
+    from workbench.objects.sdf import GridSDF, cached_grid_sdf, grid_cache_key
 
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.02)
     built = cached_grid_sdf(mesh, spacing_m=0.004, cache_dir=tmp_path)
@@ -198,7 +198,7 @@ def test_a_cached_grid_reads_back_bit_for_bit_without_rebuilding(tmp_path, monke
 def test_the_grid_cache_key_follows_the_geometry_and_an_unreadable_file_is_rebuilt(tmp_path):
     import trimesh
 
-    from workbench.sdf import cached_grid_sdf, grid_cache_key
+    from workbench.objects.sdf import cached_grid_sdf, grid_cache_key
 
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.02)
     moved = mesh.copy()

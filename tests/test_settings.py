@@ -10,12 +10,12 @@ import typing
 
 import pytest
 
-from workbench import settings
-from workbench.cli import main
-from workbench.dataset import collect, read_dataset
-from workbench.errors import ConfigError
-from workbench.protocol import ProtocolConfig, TrialConfig
-from workbench.world import PhysicsConfig, WorldConfig
+from workbench.protocol import settings
+from workbench.commands.cli import main
+from workbench.data.dataset import collect, read_dataset
+from workbench.core.errors import ConfigError
+from workbench.protocol.trial import ProtocolConfig, TrialConfig
+from workbench.sim.world import PhysicsConfig, WorldConfig
 
 
 def leaf_paths(cls: type, prefix: str = "") -> list[str]:

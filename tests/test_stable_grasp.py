@@ -4,10 +4,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.cli import main
-from workbench.demonstrate import CANDIDATE_RANGES, judge_candidate
-from workbench.stable_grasp import DEFAULT_MODEL, OUTPUT_MOTORS, StableGraspModel
-from workbench.errors import WorkbenchError
+from workbench.commands.cli import main
+from workbench.protocol.demonstrate import CANDIDATE_RANGES, judge_candidate
+from workbench.protocol.stable_grasp import DEFAULT_MODEL, OUTPUT_MOTORS, StableGraspModel
+from workbench.core.errors import WorkbenchError
 
 DEMOS = DEFAULT_MODEL.parent / "demonstrations.csv"
 
@@ -40,7 +40,7 @@ def test_a_committed_demonstration_is_judged_stable_again():
 
 def test_committed_demonstrations_use_the_demonstration_seed_domain():
     # the model must not be fitted on the placements of evaluation trials (issue 12)
-    from workbench.dataset import trial_seed
+    from workbench.data.dataset import trial_seed
 
     demos = pd.read_csv(DEMOS)
     for obj, seeds in demos.groupby("object")["placement_seed"]:

@@ -5,13 +5,13 @@ import pybullet as p
 import pytest
 from scipy.spatial.transform import Rotation
 
-from workbench import tactile
-from workbench.errors import ConfigError
-from workbench.objects import load_catalog
-from workbench.sdf import SphereSDF
-from workbench.tactile import (TAXEL_NORMALS, TAXEL_POSITIONS_M, TactileConfig,
+from workbench.sim import tactile
+from workbench.core.errors import ConfigError
+from workbench.objects.catalog import load_catalog
+from workbench.objects.sdf import SphereSDF
+from workbench.sim.tactile import (TAXEL_NORMALS, TAXEL_POSITIONS_M, TactileConfig,
                                finalize_counts, force_estimate_n, pad_probe_pose, taxel_responses)
-from workbench.world import World, WorldConfig
+from workbench.sim.world import World, WorldConfig
 
 CFG = TactileConfig().noise_free()
 #: Hard object on the fingertip cover: Bullet's series stiffness of the 8 kN/m cover and a 200 kN/m object.
@@ -211,8 +211,8 @@ def test_simulated_pushes_of_a_face_and_a_ball_differ_as_the_geometry_says():
 
 @pytest.mark.slow
 def test_a_trial_with_the_same_seed_reads_the_same_counts():
-    from workbench.env import HandEnv
-    from workbench.protocol import ScriptedProtocol
+    from workbench.sim.env import HandEnv
+    from workbench.protocol.trial import ScriptedProtocol
 
     def pinch_counts(seed):
         with HandEnv() as env:

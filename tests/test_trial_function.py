@@ -3,9 +3,9 @@
 import pytest
 
 from conftest import stand_in_trial
-from workbench.dataset import collect
-from workbench.errors import ConfigError
-from workbench.trial_function import check_trial_fn, load_trial_fn, trial_fn_name
+from workbench.data.dataset import collect
+from workbench.core.errors import ConfigError
+from workbench.data.trial_function import check_trial_fn, load_trial_fn, trial_fn_name
 
 
 def _collect_only(object_key, condition, seed, *, config=None, record_series=False):
@@ -17,11 +17,11 @@ def _positional_only(object_key, condition):
 
 
 def test_run_trial_meets_both_contracts_and_is_loaded_by_name():
-    from workbench.protocol import run_trial
+    from workbench.protocol.trial import run_trial
 
-    assert load_trial_fn("workbench.protocol:run_trial") is run_trial
-    assert load_trial_fn("workbench.protocol:run_trial", contract="stream") is run_trial
-    assert trial_fn_name(run_trial) == "workbench.protocol:run_trial"
+    assert load_trial_fn("workbench.protocol.trial:run_trial") is run_trial
+    assert load_trial_fn("workbench.protocol.trial:run_trial", contract="stream") is run_trial
+    assert trial_fn_name(run_trial) == "workbench.protocol.trial:run_trial"
 
 
 def test_the_shared_stand_in_meets_the_collection_contract_only():
@@ -35,7 +35,7 @@ def test_the_shared_stand_in_meets_the_collection_contract_only():
     ("no_colon", r"trial_fn='no_colon'.*'package.module:function'"),
     (":run", r"'package.module:function'"),
     ("no_such_module_xyz:run", r"trial_fn='no_such_module_xyz:run': cannot import 'no_such_module_xyz'"),
-    ("workbench.errors:no_such_fn", r"'workbench.errors' has no callable 'no_such_fn'"),
+    ("workbench.core.errors:no_such_fn", r"'workbench.core.errors' has no callable 'no_such_fn'"),
     ("test_trial_function:_positional_only", r"test_trial_function:_positional_only'.*cannot be called as"),
 ])
 def test_loader_names_what_is_wrong(spec, message):

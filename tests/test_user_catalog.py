@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from workbench import paths
-from workbench.cli import main
-from workbench.dataset import collect, read_dataset
-from workbench.errors import CatalogError, UnknownObjectError
-from workbench.objects import load_catalog, open_catalog
-from workbench.protocol import TrialConfig, run_trial
+from workbench.core import paths
+from workbench.commands.cli import main
+from workbench.data.dataset import collect, read_dataset
+from workbench.core.errors import CatalogError, UnknownObjectError
+from workbench.objects.catalog import load_catalog, open_catalog
+from workbench.protocol.trial import TrialConfig, run_trial
 
 
 def user_catalog(folder: Path, key: str = "my_plum", like: str = "plum") -> Path:
@@ -77,9 +77,9 @@ def test_catalog_option_of_the_commands(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_the_web_app_offers_user_objects_and_gives_its_batches_the_settings(tmp_path):
-    from web.app import ServeConfig, WorkbenchApp
-    from web.figures import settings_markdown
-    from workbench.protocol import ProtocolConfig
+    from workbench.web.app import ServeConfig, WorkbenchApp
+    from workbench.web.figures import settings_markdown
+    from workbench.protocol.trial import ProtocolConfig
 
     config = TrialConfig(protocol=ProtocolConfig(squeeze_wait_s=1.0), catalog=str(user_catalog(tmp_path / "cat")))
     app = WorkbenchApp(ServeConfig(port=0, runs_dir=tmp_path / "runs", trial_config=config))

@@ -10,13 +10,13 @@ import math
 import pytest
 
 from test_web_logic import FakeWorker, Log
-from web import access, validation
-from web.app import ServeConfig
-from web.stage import TrialStage
-from web.limits import ServeLimits
-from workbench import paths
-from workbench.cli import main
-from workbench.errors import AccessError, ConfigError, DatasetError, LimitError
+from workbench.web import access, validation
+from workbench.web.app import ServeConfig
+from workbench.web.stage import TrialStage
+from workbench.web.limits import ServeLimits
+from workbench.core import paths
+from workbench.commands.cli import main
+from workbench.core.errors import AccessError, ConfigError, DatasetError, LimitError
 
 # ============================================================================================ bind address
 
@@ -247,7 +247,7 @@ def test_stage_without_limits_queues_freely():
 
 @pytest.mark.slow
 def test_app_refuses_a_collection_over_the_limit(tmp_path):
-    from web.app import WorkbenchApp
+    from workbench.web.app import WorkbenchApp
 
     app = WorkbenchApp(ServeConfig(port=0, runs_dir=tmp_path, limits=ServeLimits(max_collection_trials=4)))
     try:
@@ -261,7 +261,7 @@ def test_app_refuses_a_collection_over_the_limit(tmp_path):
 def test_cli_limit_flags_reach_the_config(monkeypatch):
     import argparse
 
-    from web.app import configure_serve, shared_machine_settings
+    from workbench.web.app import configure_serve, shared_machine_settings
 
     parser = argparse.ArgumentParser()
     configure_serve(parser)

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from web.measure import CHROMIUM, CLICK_JS, PROBE_JS, PROBE_NODE, ServerProcess, choose, launch_chromium, node_pose, \
+from workbench.web.measure import CHROMIUM, CLICK_JS, PROBE_JS, PROBE_NODE, ServerProcess, choose, launch_chromium, node_pose, \
     text_input, wait_for_scene
-from web.soak import settle
+from workbench.web.soak import settle
 
 pytestmark = [
     pytest.mark.browser,

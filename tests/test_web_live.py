@@ -12,15 +12,15 @@ import time
 import numpy as np
 import pytest
 
-from web import ablation_view
-from web.geometry import Frame
-from web.trial_worker import TrialRecording, TrialRequest, TrialWorker
+from workbench.web import ablation_view
+from workbench.web.geometry import Frame
+from workbench.web.trial_worker import TrialRecording, TrialRequest, TrialWorker
 from conftest import OBJECTS, write_dataset
-from web.live import RecognizerCache, phase_top, recognition_markdown
-from workbench.errors import AccessError, ConfigError, DatasetError
-from workbench.features import FEATURE_COLUMNS, THETA_GRASP_FIN, THETA_GRASP_INIT, THETA_WRAP, TAU
-from workbench.recognition import Recognizer
-from workbench.schema import read_dataset
+from workbench.web.live import RecognizerCache, phase_top, recognition_markdown
+from workbench.core.errors import AccessError, ConfigError, DatasetError
+from workbench.protocol.features import FEATURE_COLUMNS, THETA_GRASP_FIN, THETA_GRASP_INIT, THETA_WRAP, TAU
+from workbench.learning.recognition import Recognizer
+from workbench.data.schema import read_dataset
 
 
 
@@ -199,8 +199,8 @@ def test_the_worker_streams_the_features_of_each_phase_as_it_ends():
 def ablation_report(tmp_path_factory):
     """A real `ablate` report, on test_ablate's fast stand-in trial."""
     from conftest import stand_in_trial
-    from workbench.ablate import JSON_NAME, AblationSettings, ablate
-    from workbench.atomic import write_json
+    from workbench.learning.ablate import JSON_NAME, AblationSettings, ablate
+    from workbench.core.atomic import write_json
 
     out = tmp_path_factory.mktemp("ablate")
     settings = AblationSettings(objects="apple,orange,tennis_ball", trials=8, workers=1,

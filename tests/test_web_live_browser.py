@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from web.measure import CHROMIUM, CLICK_JS, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
+from workbench.web.measure import CHROMIUM, CLICK_JS, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
 
 pytestmark = [
     pytest.mark.browser,
@@ -44,9 +44,9 @@ WATCH_JS = """
 def files(tmp_path_factory):
     """A tiny real dataset and an ablation report (of test_ablate's fast stand-in trial) in one data directory."""
     from conftest import stand_in_trial
-    from workbench.ablate import JSON_NAME, AblationSettings, ablate
-    from workbench.dataset import collect
-    from workbench.atomic import write_json
+    from workbench.learning.ablate import JSON_NAME, AblationSettings, ablate
+    from workbench.data.dataset import collect
+    from workbench.core.atomic import write_json
 
     root = tmp_path_factory.mktemp("data")
     dataset = root / "small.parquet"

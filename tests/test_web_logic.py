@@ -20,18 +20,18 @@ import pandas as pd
 import pytest
 import trimesh
 
-from web import figures, geometry, validation
-from web.geometry import Frame
-from web.background import BatchJob, BatchSpec, EvaluationJob
-from web.stage import PlaybackClock, TrialStage
-from web.trial_worker import TrialRecording, TrialRequest, TrialWorker
-from workbench import tactile
-from workbench.controllers import object_position_rad
-from workbench.errors import ConfigError, DatasetError, UnknownObjectError, WorkbenchError
-from workbench.features import FEATURE_COLUMNS
-from workbench.hand import FINGERTIP_LINK
-from workbench.objects import load_catalog
-from workbench.protocol import ProtocolConfig, TrialConfig, run_trial
+from workbench.web import figures, geometry, validation
+from workbench.web.geometry import Frame
+from workbench.web.background import BatchJob, BatchSpec, EvaluationJob
+from workbench.web.stage import PlaybackClock, TrialStage
+from workbench.web.trial_worker import TrialRecording, TrialRequest, TrialWorker
+from workbench.sim import tactile
+from workbench.protocol.controllers import object_position_rad
+from workbench.core.errors import ConfigError, DatasetError, UnknownObjectError, WorkbenchError
+from workbench.protocol.features import FEATURE_COLUMNS
+from workbench.sim.hand import FINGERTIP_LINK
+from workbench.objects.catalog import load_catalog
+from workbench.protocol.trial import ProtocolConfig, TrialConfig, run_trial
 
 CATALOG = load_catalog()
 KNOWN = CATALOG.keys
@@ -408,7 +408,7 @@ def test_hand_visuals_cover_every_link():
 
 
 def test_the_hand_meshes_are_thinned_for_the_browser_but_keep_their_extent():
-    from web import scene
+    from workbench.web import scene
 
     total = 0
     for visual in geometry.load_hand_visuals():
@@ -545,7 +545,7 @@ def test_evaluation_job_failure_is_reported(tmp_path):
 
 
 def test_stable_grasp_figure(tmp_path):
-    from workbench.stable_grasp import COLUMNS, StableGraspModel
+    from workbench.protocol.stable_grasp import COLUMNS, StableGraspModel
 
     rng = np.random.default_rng(1)
     d = rng.uniform(0.03, 0.09, 60)
@@ -650,7 +650,7 @@ def test_batch_job_cancel_stops_the_process_group_and_keeps_parts(tmp_path):
 
 @pytest.mark.slow
 def test_app_close_stops_its_worker_and_collection(tmp_path):
-    from web.app import ServeConfig, WorkbenchApp
+    from workbench.web.app import ServeConfig, WorkbenchApp
 
     app = WorkbenchApp(ServeConfig(port=0, runs_dir=tmp_path))
     try:

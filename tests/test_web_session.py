@@ -8,13 +8,13 @@ import re
 import typing
 
 from conftest import IdleWorker
-from web import panels, session
-from web.app import ServeConfig, WorkbenchApp
-from web.panels import host
-from web.panels.host import ServeSettings, SessionHost
+from workbench.web import panels, session
+from workbench.web.app import ServeConfig, WorkbenchApp
+from workbench.web.panels import host
+from workbench.web.panels.host import ServeSettings, SessionHost
 
 #: The tab's modules: the session and every panel.
-TAB_MODULES = [session] + [importlib.import_module(f"web.panels.{m.name}") for m in pkgutil.iter_modules(panels.__path__)]
+TAB_MODULES = [session] + [importlib.import_module(f"workbench.web.panels.{m.name}") for m in pkgutil.iter_modules(panels.__path__)]
 
 
 def _members(protocol: type) -> tuple[set[str], set[str]]:
@@ -27,7 +27,7 @@ def test_the_tab_does_not_import_the_app():
     assert len(TAB_MODULES) > 2
     for module in TAB_MODULES:
         source = inspect.getsource(module)
-        assert "from web.app" not in source and "import web.app" not in source, module.__name__
+        assert "from workbench.web.app" not in source and "import workbench.web.app" not in source, module.__name__
 
 
 def test_the_app_provides_everything_a_session_uses(tmp_path):

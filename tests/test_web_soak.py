@@ -1,7 +1,7 @@
-"""The bounded soak of the web UI on 127.0.0.1 (`web.soak`, also `python -m web.soak`): three tabs of a
+"""The bounded soak of the web UI on 127.0.0.1 (`workbench.web.soak`, also `python -m workbench.web.soak`): three tabs of a
 headless Chromium queue 30 trials in all through the access token, under the server's default limits, and one
 of them runs a small collection meanwhile. Real trials through the real worker process, with the protocol's
-waits shortened (`web.soak.short_trial`) so that the test takes about a minute, not the trials' physics.
+waits shortened (`workbench.web.soak.short_trial`) so that the test takes about a minute, not the trials' physics.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from web.measure import CHROMIUM
-from web.soak import soak
-from workbench.results import STATUSES
+from workbench.web.measure import CHROMIUM
+from workbench.web.soak import soak
+from workbench.protocol.results import STATUSES
 
 pytestmark = [
     pytest.mark.slow,

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import trimesh
 
-from web.measure import CHROMIUM, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
+from workbench.web.measure import CHROMIUM, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
 
 pytestmark = [
     pytest.mark.browser,

@@ -12,8 +12,8 @@ import pytest
 import trimesh
 
 from conftest import IdleWorker
-from web.uploads import UploadSettings, add_uploaded_object, parse_mass_g, upload_dir
-from workbench.errors import AccessError, CatalogError, ConfigError, LimitError
+from workbench.web.uploads import UploadSettings, add_uploaded_object, parse_mass_g, upload_dir
+from workbench.core.errors import AccessError, CatalogError, ConfigError, LimitError
 
 ON = UploadSettings(allowed=True, max_upload_mb=1.0)
 
@@ -82,8 +82,8 @@ def test_upload_settings_and_mass_are_checked():
 def test_serve_options_and_no_upload_together_with_a_catalog(tmp_path):
     import argparse
 
-    from web.app import ServeConfig, configure_serve, shared_machine_settings
-    from workbench.protocol import TrialConfig
+    from workbench.web.app import ServeConfig, configure_serve, shared_machine_settings
+    from workbench.protocol.trial import TrialConfig
 
     parser = argparse.ArgumentParser()
     configure_serve(parser)
@@ -98,8 +98,8 @@ def test_serve_options_and_no_upload_together_with_a_catalog(tmp_path):
 
 @pytest.mark.slow
 def test_the_running_worker_runs_a_trial_on_an_uploaded_object(tmp_path):
-    from web.app import ServeConfig, WorkbenchApp
-    from web.trial_worker import TrialRecording, TrialRequest
+    from workbench.web.app import ServeConfig, WorkbenchApp
+    from workbench.web.trial_worker import TrialRecording, TrialRequest
 
     app = WorkbenchApp(ServeConfig(port=0, runs_dir=tmp_path, uploads=ON))
     try:

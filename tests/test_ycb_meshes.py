@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from workbench import paths
-from workbench.objects import load_catalog
-from workbench.protocol import run_trial
+from workbench.core import paths
+from workbench.objects.catalog import load_catalog
+from workbench.protocol.trial import run_trial
 
 CATALOG = load_catalog()
 MESHED = [s for s in CATALOG if s.shape == "mesh"]

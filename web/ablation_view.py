@@ -1,8 +1,8 @@
 """The Results tab's view of `workbench ablate`: its report (`ablation.json`) as four tables and four plots.
 
-The path is typed in the browser, so it goes through `web.access.confine` (the server's data directories)
+The path is typed in the browser, so it goes through `workbench.web.access.confine` (the server's data directories)
 before anything is read; the JSON is checked for the four ablations before it is shown. The plots are drawn
-again from the JSON (`workbench.ablation_report.write_ablation_plots`), so what is shown is what the file says.
+again from the JSON (`workbench.learning.ablation_report.write_ablation_plots`), so what is shown is what the file says.
 Nothing here imports viser (tests/test_web_live.py).
 """
 
@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from web.access import confine
-from workbench.errors import DatasetError
-from workbench.features import FEATURE_SET_SHORT
+from workbench.web.access import confine
+from workbench.core.errors import DatasetError
+from workbench.protocol.features import FEATURE_SET_SHORT
 
-#: The sections of an ablation report, in `workbench.ablate.ablate`'s order.
+#: The sections of an ablation report, in `workbench.learning.ablate.ablate`'s order.
 SECTIONS: tuple[str, ...] = ("settings", "layers", "noise", "classifiers", "placement")
 #: The plots, one per ablation (`write_ablation_plots`), with their labels in the UI.
 PLOTS: dict[str, str] = {"ablation_layers.png": "1. layers of the stabilizer",
@@ -41,7 +41,7 @@ def parse_ablation_path(value: Any, *, base: Path | None = None, within: Sequenc
         DatasetError: empty, missing, or not a .json file.
         AccessError: outside `within` (nothing is said about whether it exists).
     """
-    from workbench.ablate import JSON_NAME
+    from workbench.learning.ablate import JSON_NAME
 
     text = str(value if value is not None else "").strip()
     if not text:
@@ -161,7 +161,7 @@ def _markdown(data: Mapping[str, Any], path: Path | None) -> str:
 
 def ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> dict[str, Path]:
     """The four plots of an ablation report, drawn into `out_dir`: file name -> path."""
-    from workbench.ablation_report import write_ablation_plots
+    from workbench.learning.ablation_report import write_ablation_plots
 
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     return {p.name: p for p in write_ablation_plots(data, out_dir)}

@@ -3,7 +3,7 @@
 - The server listens on loopback (127.0.0.0/8, ::1, `localhost`) unless told otherwise; any other address lets
   other machines in, so it needs `--allow-remote`, and then an access token.
 - The token is generated at start (or given) and printed in the page's address, `http://host:port/?token=...`,
-  as Jupyter does. A tab that does not present it gets a prompt and no controls (`web.gate`).
+  as Jupyter does. A tab that does not present it gets a prompt and no controls (`workbench.web.gate`).
 - Paths typed in the browser must lie inside one of the server's data directories (`--data-dir`); the check
   comes before anything is said about the file, so a refused path tells nothing about what exists outside.
 
@@ -21,8 +21,8 @@ import socket
 from collections.abc import Sequence
 from pathlib import Path
 
-from workbench import paths
-from workbench.errors import AccessError
+from workbench.core import paths
+from workbench.core.errors import AccessError
 
 #: Host names that always mean this machine.
 LOOPBACK_NAMES = frozenset({"localhost", "localhost.localdomain", "ip6-localhost", "ip6-loopback"})

@@ -5,15 +5,15 @@
 
 Architecture (docs/web.md):
 
-- `WorkbenchApp` owns the viser server, one `web.session.Session` per connected tab, the `TrialStage` (queue
-  and playback of trials, `web.stage`) with its `TrialWorker` process, the batch collection job and a monitor
+- `WorkbenchApp` owns the viser server, one `workbench.web.session.Session` per connected tab, the `TrialStage` (queue
+  and playback of trials, `workbench.web.stage`) with its `TrialWorker` process, the batch collection job and a monitor
   thread that reports the progress of background jobs to the tabs.
 - The simulation runs in the worker process, never in the server's threads; frames stream back and the stage
   pushes them to the tabs at `display_hz`, so the UI stays responsive.
 - On a shared machine (docs/web.md): a non-loopback `--host` needs `--allow-remote` and then a token
-  (`web.access`); a tab without it gets a prompt and no controls (`web.gate`); paths typed in the browser stay
-  inside the data directories; the limits of `web.limits` bound what the tabs queue and collect.
-- Live recognition (`web.live`): a dataset given with `--dataset` or evaluated in a tab's Results tab is fitted
+  (`workbench.web.access`); a tab without it gets a prompt and no controls (`workbench.web.gate`); paths typed in the browser stay
+  inside the data directories; the limits of `workbench.web.limits` bound what the tabs queue and collect.
+- Live recognition (`workbench.web.live`): a dataset given with `--dataset` or evaluated in a tab's Results tab is fitted
   once, in a background thread; the Trial tab then shows the top 5 objects after stabilize, squeeze and wrap.
 - Ctrl-C (SIGINT) or SIGTERM stops the stage, the worker process, any collection or evaluation subprocess,
   and the server.
@@ -39,19 +39,19 @@ from typing import Any
 import numpy as np
 import viser
 
-from web import access, geometry
-from web.gate import TokenPrompt, presented_token
-from web.background import BatchJob, BatchSpec, EvaluationJob
-from web.stage import TrialStage
-from web.trial_worker import DEFAULT_TRIAL_FN, TrialRecording, TrialRequest, TrialWorker
-from web.limits import ServeLimits
-from web.live import RecognizerCache
-from web.session import Session
-from web.uploads import UploadSettings, add_uploaded_object, upload_dir
-from workbench import paths
-from workbench.errors import ConfigError, WorkbenchError
-from workbench.objects import add_catalog_argument, open_catalog
-from workbench.trial_function import StreamingTrialFunction
+from workbench.web import access, geometry
+from workbench.web.gate import TokenPrompt, presented_token
+from workbench.web.background import BatchJob, BatchSpec, EvaluationJob
+from workbench.web.stage import TrialStage
+from workbench.web.trial_worker import DEFAULT_TRIAL_FN, TrialRecording, TrialRequest, TrialWorker
+from workbench.web.limits import ServeLimits
+from workbench.web.live import RecognizerCache
+from workbench.web.session import Session
+from workbench.web.uploads import UploadSettings, add_uploaded_object, upload_dir
+from workbench.core import paths
+from workbench.core.errors import ConfigError, WorkbenchError
+from workbench.objects.catalog import add_catalog_argument, open_catalog
+from workbench.data.trial_function import StreamingTrialFunction
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class ServeConfig:
         runs_dir: where batch collections are written (default `paths.default_runs_dir()`: `./runs` of the cwd).
         root: base of relative dataset paths typed in the UI (default: the current directory).
         batch_workers: default worker processes of a batch collection.
-        trial_fn: the worker's trial function (`workbench.trial_function.StreamingTrialFunction`), or its
+        trial_fn: the worker's trial function (`workbench.data.trial_function.StreamingTrialFunction`), or its
             "module:function" name.
         stable_grasp_model: the GMM shown in the Stable grasp tab (None: data/stable_grasp/gmm.json).
         demonstrations: its demonstrations CSV (None: data/stable_grasp/demonstrations.csv).
@@ -75,7 +75,7 @@ class ServeConfig:
             user catalog whose objects join the built-in ones.
         allow_remote: the operator allows a host other machines can reach (required for one).
         token: the access token every tab must present (None: none; required unless `host` is loopback).
-        data_dirs: where paths typed in the browser may point (None: `web.access.default_data_dirs`).
+        data_dirs: where paths typed in the browser may point (None: `workbench.web.access.default_data_dirs`).
         limits: queued trials per tab and in all, collection size.
         uploads: whether the browser may add objects from mesh files, and the largest file; they go to the
             user catalog `<runs_dir>/uploaded_objects` (so not together with a `trial_config.catalog`).
@@ -284,7 +284,7 @@ class WorkbenchApp:
         """`workbench collect` options that give a batch the server's trial settings (catalog included)."""
         if self.trial_config is None:
             return ()
-        from workbench.settings import to_toml
+        from workbench.protocol.settings import to_toml
 
         file = self._eval_root / "trial_config.toml"
         file.write_text(to_toml(self.trial_config), encoding="utf-8")
@@ -293,18 +293,18 @@ class WorkbenchApp:
     # -- objects added from the browser ----------------------------------------------------------------------
     def _use_upload_catalog(self) -> None:
         """Trials and batches resolve objects through the upload catalog once it exists (also from a past run)."""
-        from workbench.objects import CATALOG_FILE
+        from workbench.objects.catalog import CATALOG_FILE
 
         file = self.upload_dir / CATALOG_FILE
         if not self.config.uploads.allowed or not file.is_file():
             return
-        from workbench.protocol import TrialConfig
+        from workbench.protocol.trial import TrialConfig
 
         self.trial_config = dataclasses.replace(self.trial_config or TrialConfig(), catalog=str(file))
 
     def add_object(self, *, filename: str, content: bytes, key: str, mass_kg: float, softness: str,
                    scale: float) -> tuple[Any, Any]:
-        """Add an uploaded mesh as an object (see `web.uploads.add_uploaded_object`); every tab then lists it.
+        """Add an uploaded mesh as an object (see `workbench.web.uploads.add_uploaded_object`); every tab then lists it.
 
         Returns:
             (the new ObjectSpec, its MeshGeometry).
@@ -350,7 +350,7 @@ class WorkbenchApp:
     def model_figure(self, *, refresh: bool = False) -> tuple[np.ndarray | None, str]:
         """The stable-grasp model's figure (cached; `refresh` re-reads the files)."""
         if self._model_figure is None or refresh:
-            from web.figures import stable_grasp_figure
+            from workbench.web.figures import stable_grasp_figure
 
             self._model_figure = stable_grasp_figure(model_path=self.config.stable_grasp_model,
                                                      demonstrations_path=self.config.demonstrations)
@@ -426,7 +426,7 @@ def configure_serve(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trial-fn", default=DEFAULT_TRIAL_FN, metavar="MODULE:FUNCTION",
                         help=argparse.SUPPRESS)  # developer option: a custom trial function
     add_catalog_argument(parser)
-    from workbench.settings import add_config_argument
+    from workbench.protocol.settings import add_config_argument
 
     add_config_argument(parser)
     configure_shared_machine(parser)
@@ -472,8 +472,8 @@ def shared_machine_settings(args: argparse.Namespace) -> dict[str, Any]:
 
 def run_serve(args: argparse.Namespace) -> int:
     """Run the server until Ctrl-C or SIGTERM; returns 0 after a clean shutdown."""
-    from web.validation import parse_dataset_path
-    from workbench.settings import trial_config
+    from workbench.web.validation import parse_dataset_path
+    from workbench.protocol.settings import trial_config
 
     dataset = parse_dataset_path(args.dataset) if args.dataset else None
     config = ServeConfig(host=args.host, port=args.port, dataset=dataset, display_hz=args.display_hz,

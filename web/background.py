@@ -5,7 +5,7 @@
 - `EvaluationJob`: `workbench evaluate --json --out` in a subprocess; the report is read back from the JSON.
 
 Each command runs as `workbench --result PATH ...`: its outcome (status, error line, summary) comes back as
-that JSON file, written atomically by `workbench.cli`, never scraped from what it prints.
+that JSON file, written atomically by `workbench.commands.cli`, never scraped from what it prints.
 
 Nothing here imports viser: the logic is tested without a browser (tests/test_web_logic.py).
 """
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from workbench.cli import RESULT_FORMAT
-from workbench.dataset import completed_trials
+from workbench.core.command_result import RESULT_FORMAT
+from workbench.data.dataset import completed_trials
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
@@ -43,7 +43,7 @@ JobState = Literal["idle", "running", "done", "failed", "cancelled"]
 
 class _Subprocess:
     """A `workbench` command in its own session, stoppable as a process group, that hands back its outcome as
-    a file: it runs as `workbench --result PATH ...` (`workbench.cli`), and `result()` reads that JSON.
+    a file: it runs as `workbench --result PATH ...` (`workbench.commands.cli`), and `result()` reads that JSON.
 
     Its stdout is discarded and its stderr kept only as a log for a developer (`log()`); neither is parsed.
 
@@ -87,7 +87,7 @@ class _Subprocess:
         self.poll()
 
     def result(self) -> dict[str, Any] | None:
-        """The command's outcome file (`workbench.cli.RESULT_FORMAT`), or None if it wrote none (it was killed)
+        """The command's outcome file (`workbench.core.command_result.RESULT_FORMAT`), or None if it wrote none (it was killed)
         or wrote something else."""
         try:
             data = json.loads(self.result_path.read_text(encoding="utf-8"))
@@ -118,12 +118,12 @@ class _Subprocess:
 
 
 def _cli(result: Path, *args: str) -> list[str]:
-    return [sys.executable, "-m", "workbench.cli", "--result", str(result), *args]
+    return [sys.executable, "-m", "workbench.commands.cli", "--result", str(result), *args]
 
 
 @dataclass(frozen=True)
 class BatchSpec:
-    """A batch collection request (validated by `web.validation.parse_batch`).
+    """A batch collection request (validated by `workbench.web.validation.parse_batch`).
 
     Attributes:
         objects: object keys.
@@ -190,13 +190,13 @@ class BatchJob(_SubprocessJob):
 
     @property
     def parts_dir(self) -> Path:
-        from workbench.dataset import parts_dir
+        from workbench.data.dataset import parts_dir
 
         return parts_dir(self.spec.out)
 
     @property
     def csv_path(self) -> Path:
-        from workbench.dataset import csv_path
+        from workbench.data.dataset import csv_path
 
         return csv_path(self.spec.out)
 

@@ -13,18 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from workbench.errors import WorkbenchError
-from workbench.features import FEATURE_SET_SYMBOLS, FEATURE_SETS, GRASP_CHANNELS, THETA_GRASP_FIN, THETA_GRASP_INIT, \
+from workbench.core.errors import WorkbenchError
+from workbench.protocol.features import FEATURE_SET_SYMBOLS, FEATURE_SETS, GRASP_CHANNELS, THETA_GRASP_FIN, THETA_GRASP_INIT, \
     THETA_WRAP, WRAP_CHANNELS
-from workbench.objects import ObjectSpec
+from workbench.objects.catalog import ObjectSpec
 
 PHASE_ORDER = ("approach", "stabilize", "squeeze", "wrap")
 
 
 def settings_markdown(config: Any) -> str:
     """The trial settings in force (a `TrialConfig`, or None for the defaults), as read-only TOML in markdown."""
-    from workbench.protocol import TrialConfig
-    from workbench.settings import to_toml
+    from workbench.protocol.trial import TrialConfig
+    from workbench.protocol.settings import to_toml
 
     config = TrialConfig() if config is None else config
     same = config == TrialConfig()
@@ -165,8 +165,8 @@ def stable_grasp_figure(*, model_path: str | Path | None = None,
     import pandas as pd
     from matplotlib.figure import Figure
 
-    from workbench import paths
-    from workbench.stable_grasp import COLUMNS, StableGraspModel
+    from workbench.core import paths
+    from workbench.protocol.stable_grasp import COLUMNS, StableGraspModel
 
     try:
         model = StableGraspModel.load(model_path)

@@ -24,7 +24,7 @@ from collections.abc import Callable
 import viser
 from viser import _messages
 
-from web.access import token_matches
+from workbench.web.access import token_matches
 
 #: The localStorage entry holding the token (viser's `client.local_storage` namespaces it in the browser).
 TOKEN_KEY = "workbench-token"

@@ -1,10 +1,10 @@
 """What the scene draws, computed without viser: hand link shapes, frames of a trial, taxel colours, overlays.
 
-The simulation streams one `Frame` per 20 ms control tick: the series row (`workbench.protocol`'s columns) plus
+The simulation streams one `Frame` per 20 ms control tick: the series row (`workbench.protocol.trial`'s columns) plus
 the world pose of every hand link and of the object's own frame. Everything the viewer shows is derived from
 a frame here, so the same code serves a live trial and the replay of a finished one.
 
-Frames: world z is up (`workbench.world`); poses are (x, y, z) in metres and quaternions. PyBullet's
+Frames: world z is up (`workbench.sim.world`); poses are (x, y, z) in metres and quaternions. PyBullet's
 quaternions are (x, y, z, w); viser's are (w, x, y, z) -- `wxyz()` converts. Link poses are the URDF link
 frames (PyBullet's `getLinkState(...)[4:6]`), in which the URDF's visual origins are expressed.
 """
@@ -21,9 +21,10 @@ from typing import Any, Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from workbench import paths, tactile
-from workbench.features import ENCODER_CHANNELS, FINGERS
-from workbench.hand import FINGERTIP_LINK
+from workbench.core import paths
+from workbench.sim import tactile
+from workbench.protocol.features import ENCODER_CHANNELS, FINGERS
+from workbench.sim.hand import FINGERTIP_LINK
 
 #: The palm link (the URDF root); fixed in the world.
 BASE_LINK = "r_hand"
@@ -143,7 +144,7 @@ class Frame:
 
     Attributes:
         index: tick number from 0.
-        row: the series row (`workbench.protocol` columns: t_s, phase, forces, taxels, encoders, ...).
+        row: the series row (`workbench.protocol.trial` columns: t_s, phase, forces, taxels, encoders, ...).
         links: world pose of each link of `hand_links()`, rows (x, y, z, qx, qy, qz, qw), shape (n_links, 7).
         object_pose: world pose of the object's own frame (x, y, z, qx, qy, qz, qw), shape (7,); NaN before the
             object is placed.
@@ -281,7 +282,7 @@ def fingertip_forces(frame: Frame, *, config: tactile.TactileConfig | None = Non
                      min_force_n: float = FORCE_ARROW_MIN_N) -> list[FingertipForce]:
     """Contacts of every fingertip that feels at least `min_force_n`.
 
-    The point is the taxels' response-weighted centroid (as `workbench.protocol` computes the pinch contacts);
+    The point is the taxels' response-weighted centroid (as `workbench.protocol.trial` computes the pinch contacts);
     the direction is that of sum_i s_i n_i: the taxel normals point out of the fingertip's surface, towards
     the object it presses, which is the direction of the force the fingertip applies to it.
     """
@@ -431,12 +432,12 @@ def series_arrays(rows: list[dict[str, Any]], columns: tuple[str, ...], *, scale
 
 
 def link_poses(hand: Any) -> np.ndarray:
-    """World poses of `hand_links()` in a running `workbench.hand.Hand`, shape (n_links, 7).
+    """World poses of `hand_links()` in a running `workbench.sim.hand.Hand`, shape (n_links, 7).
 
-    The palm is the fixed base, mounted at `workbench.world.HAND_BASE_*` (PyBullet reports a base's inertial
+    The palm is the fixed base, mounted at `workbench.sim.world.HAND_BASE_*` (PyBullet reports a base's inertial
     frame, not its link frame, so the mount is used); the other links are read with forward kinematics.
     """
-    from workbench.world import HAND_BASE_ORIENTATION_XYZW, HAND_BASE_POSITION_M
+    from workbench.sim.world import HAND_BASE_ORIENTATION_XYZW, HAND_BASE_POSITION_M
 
     out = np.empty((len(hand_links()), 7))
     for i, name in enumerate(hand_links()):
@@ -450,9 +451,9 @@ def link_poses(hand: Any) -> np.ndarray:
 
 @lru_cache(maxsize=1)
 def rest_frame() -> Frame:
-    """The open hand (`workbench.env.OPEN_POSE`) without an object: what the scene shows before a trial."""
-    from workbench.env import OPEN_POSE
-    from workbench.world import World
+    """The open hand (`workbench.sim.env.OPEN_POSE`) without an object: what the scene shows before a trial."""
+    from workbench.sim.env import OPEN_POSE
+    from workbench.sim.world import World
 
     with World() as world:
         world.hand.reset(OPEN_POSE)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from workbench.errors import ConfigError, LimitError
+from workbench.core.errors import ConfigError, LimitError
 
 
 def _trials(n: int) -> str:

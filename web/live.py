@@ -1,13 +1,13 @@
 """Live recognition in the Trial tab: the top objects of the trial just run, after each phase, from a dataset.
 
-- `RecognizerCache`: one `workbench.recognition.Recognizer` per dataset and condition, fitted in a background
+- `RecognizerCache`: one `workbench.learning.recognition.Recognizer` per dataset and condition, fitted in a background
   thread (a fit takes seconds), once per dataset file (its path, size and modification time); every tab that
   uses the same dataset shares it.
 - `recognition_markdown`: the panel of one trial: for each phase that has ended (stabilize, squeeze, wrap) the
   feature set it completed and the top 5 objects with their scores; it says plainly when the trial's object
   or condition is not in the dataset.
 
-The phase features come from the trial worker (`web.trial_worker.TrialRecording.phase_features`), shown once the
+The phase features come from the trial worker (`workbench.web.trial_worker.TrialRecording.phase_features`), shown once the
 playback reaches the end of their phase. Nothing here imports viser (tests/test_web_live.py).
 """
 
@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from workbench.errors import ConfigError, WorkbenchError
-from workbench.features import FEATURE_SET_SYMBOLS, FEATURE_SETS
-from workbench.recognition import PHASE_FEATURE_SETS, Recognizer
-from workbench.results import CONDITIONS
+from workbench.core.errors import ConfigError, WorkbenchError
+from workbench.protocol.features import FEATURE_SET_SYMBOLS, FEATURE_SETS
+from workbench.learning.recognition import PHASE_FEATURE_SETS, Recognizer
+from workbench.protocol.results import CONDITIONS
 
 TOP_K = 5
 
@@ -107,14 +107,14 @@ class RecognizerCache:
     """Recognizers per dataset, each fitted once, in a background thread.
 
     Args:
-        load: reads a dataset path into a validated DataFrame (default `workbench.schema.read_dataset`).
+        load: reads a dataset path into a validated DataFrame (default `workbench.data.schema.read_dataset`).
         max_datasets: datasets kept (the least recently requested is forgotten first; a tab still using it
             keeps its own reference).
     """
 
     def __init__(self, *, load: Any = None, max_datasets: int = 8):
         if load is None:
-            from workbench.schema import read_dataset as load
+            from workbench.data.schema import read_dataset as load
         if max_datasets < 1:
             raise ConfigError.out_of_range("max_datasets", max_datasets, ">= 1")
         self._load = load

@@ -1,4 +1,4 @@
-"""Measure the web UI end to end: `python -m web.measure [--object KEY] [--condition C] [--trials N]`.
+"""Measure the web UI end to end: `python -m workbench.web.measure [--object KEY] [--condition C] [--trials N]`.
 
 Starts `workbench serve` in a subprocess on a free port, opens it in headless Chromium (Debian's
 `/usr/bin/chromium`, driven by Playwright), presses "Run trial" and reports:
@@ -95,7 +95,7 @@ class ServerProcess:
         self.port = port or free_port()
         self.env = dict(env or {})
         self.timeout_s = timeout_s
-        self.argv = [sys.executable, "-m", "workbench.cli", "serve", "--host", "127.0.0.1", "--port",
+        self.argv = [sys.executable, "-m", "workbench.commands.cli", "serve", "--host", "127.0.0.1", "--port",
                      str(self.port), *args]
         self.lines: list[str] = []
         self.url: str | None = None
@@ -226,7 +226,7 @@ def measure(*, object_key: str, condition: str, trials: int) -> dict[str, float]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m web.measure", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m workbench.web.measure", description=__doc__.split("\n\n")[0])
     parser.add_argument("--object", default="tennis_ball")
     parser.add_argument("--condition", default="benchmark")
     parser.add_argument("--trials", type=int, default=3)

@@ -2,7 +2,7 @@
 
 `TrialScene` builds its nodes once in a viser `SceneApi` (a client's own scene, so that each tab can replay a
 different trial) and then only moves them: `show(frame)` sets the link and object poses, recolours the taxels
-and redraws contacts and the overlay. The geometry comes from `web.geometry`; this module only talks to viser.
+and redraws contacts and the overlay. The geometry comes from `workbench.web.geometry`; this module only talks to viser.
 
 Scene tree (names are stable; the browser tests read them):
 
@@ -24,11 +24,11 @@ import numpy as np
 import trimesh
 import viser
 
-from web import geometry
-from web.geometry import Frame
-from workbench.features import FINGERS
-from workbench.hand import FINGERTIP_LINK
-from workbench.objects import ObjectSpec
+from workbench.web import geometry
+from workbench.web.geometry import Frame
+from workbench.protocol.features import FINGERS
+from workbench.sim.hand import FINGERTIP_LINK
+from workbench.objects.catalog import ObjectSpec
 
 FORCE_COLOR = (214, 39, 40)
 CONTACT_COLOR = (31, 119, 180)
@@ -39,7 +39,7 @@ OBJECT_OPACITY = 0.7
 
 
 #: Grid of the vertex clustering that thins the iCub's link meshes for the browser (m): the CAD meshes' 63k
-#: triangles drew the page at 2.5 times fewer frames than the capsules with software WebGL (`python -m web.measure`);
+#: triangles drew the page at 2.5 times fewer frames than the capsules with software WebGL (`python -m workbench.web.measure`);
 #: 1.2 mm is a tenth of a phalanx's width, so the shapes stay recognisable.
 HAND_MESH_CELL_M = 0.0012
 

@@ -1,9 +1,9 @@
 """One browser tab: its own scene, controls and plots, fed by the shared trial stage.
 
 Each tab sees the live trial (whoever asked for it) unless it is replaying a finished one with the time slider.
-Its controls send requests to the app through `SessionHost` (`web.app.WorkbenchApp` is one); the app calls
+Its controls send requests to the app through `SessionHost` (`workbench.web.app.WorkbenchApp` is one); the app calls
 `on_*` methods back from the stage thread and the job monitor. GUI callbacks run in viser's thread pool, so
-shared state is locked. The tab's panels are `web.panels.*`, one module each (the Trial, Batch, Results and Stable
+shared state is locked. The tab's panels are `workbench.web.panels.*`, one module each (the Trial, Batch, Results and Stable
 grasp tabs, replay, live recognition, the plots); this class puts them together and shows the stage's frames.
 """
 
@@ -15,21 +15,21 @@ from typing import Any, Literal
 
 import viser
 
-from web import figures, geometry
-from web.background import EvaluationJob
-from web.geometry import Frame
-from web.live import FittedDataset
-from web.panels.batch import BatchPanel
-from web.panels.host import ServeSettings, SessionHost
-from web.panels.model import ModelPanel
-from web.panels.plots import PlotsPanel, plot_series, summary_markdown
-from web.panels.recognition import RecognitionPanel
-from web.panels.replay import ReplayPanel, replay_label
-from web.panels.results import ResultsPanel
-from web.panels.trial import TrialPanel
-from web.scene import TrialScene
-from web.trial_worker import TrialRecording, TrialRequest
-from workbench.errors import AccessError, LimitError
+from workbench.web import figures, geometry
+from workbench.web.background import EvaluationJob
+from workbench.web.geometry import Frame
+from workbench.web.live import FittedDataset
+from workbench.web.panels.batch import BatchPanel
+from workbench.web.panels.host import ServeSettings, SessionHost
+from workbench.web.panels.model import ModelPanel
+from workbench.web.panels.plots import PlotsPanel, plot_series, summary_markdown
+from workbench.web.panels.recognition import RecognitionPanel
+from workbench.web.panels.replay import ReplayPanel, replay_label
+from workbench.web.panels.results import ResultsPanel
+from workbench.web.panels.trial import TrialPanel
+from workbench.web.scene import TrialScene
+from workbench.web.trial_worker import TrialRecording, TrialRequest
+from workbench.core.errors import AccessError, LimitError
 
 #: Kept importable from here: what a tab needs from its server.
 __all__ = ["ServeSettings", "Session", "SessionHost"]

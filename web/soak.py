@@ -1,4 +1,4 @@
-"""A bounded soak of the web UI: `python -m web.soak [--tabs 3] [--trials 30] [--batch-trials 2]`.
+"""A bounded soak of the web UI: `python -m workbench.web.soak [--tabs 3] [--trials 30] [--batch-trials 2]`.
 
 Starts `workbench serve` on a free 127.0.0.1 port with an access token, opens `--tabs` tabs in headless Chromium
 (through the token in the printed address), queues `--trials` trials in all from them, round robin, as fast as
@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from web.measure import CHROMIUM, CLICK_JS, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
+from workbench.web.measure import CHROMIUM, CLICK_JS, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
 
 #: The environment variable that marks the server's processes.
 MARK_ENV = "WORKBENCH_SOAK_MARK"
@@ -40,10 +40,10 @@ TRIAL_LINE = re.compile(r"workbench serve: trial #(\d+) (.+?), seed (\d+) \(tab 
 
 
 def short_trial(object_key: str, condition: str, seed: int, *, config: Any = None, on_tick: Any = None) -> Any:
-    """`workbench.protocol.run_trial` with the protocol's waits shortened (stabilize 0.3 s, reference moves
+    """`workbench.protocol.trial.run_trial` with the protocol's waits shortened (stabilize 0.3 s, reference moves
     0.2 s, squeeze wait 0.3 s, wrap 0.3 s of which 0.1 s distal closure): the same phases and controllers,
     1.7 s simulated instead of 6.2 s."""
-    from workbench.protocol import TrialConfig, run_trial
+    from workbench.protocol.trial import TrialConfig, run_trial
 
     base = config or TrialConfig()
     protocol = replace(base.protocol, stabilize_s=0.3, reference_move_s=0.2, squeeze_wait_s=0.3, wrap_s=0.3,
@@ -167,7 +167,7 @@ def soak(*, tabs: int = 3, trials: int = 30, batch_trials: int = 2, object_key: 
     pythonpath = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH", "")) if p)
     with tempfile.TemporaryDirectory(prefix="workbench-soak-") as tmp:
         runs = Path(runs_dir or tmp)
-        server = ServerProcess(args=["--runs-dir", str(runs), "--trial-fn", "web.soak:short_trial", "--token"],
+        server = ServerProcess(args=["--runs-dir", str(runs), "--trial-fn", "workbench.web.soak:short_trial", "--token"],
                                env={MARK_ENV: mark, "PYTHONPATH": pythonpath})
         stop = threading.Event()
         times: dict[str, float] = {}
@@ -263,7 +263,7 @@ def soak(*, tabs: int = 3, trials: int = 30, batch_trials: int = 2, object_key: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m web.soak", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m workbench.web.soak", description=__doc__.split("\n\n")[0])
     parser.add_argument("--tabs", type=int, default=3)
     parser.add_argument("--trials", type=int, default=30)
     parser.add_argument("--batch-trials", type=int, default=2)

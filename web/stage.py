@@ -19,9 +19,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from web.limits import ServeLimits
-from web.trial_worker import TrialRecording, TrialRequest, TrialWorker
-from workbench.errors import ConfigError
+from workbench.web.limits import ServeLimits
+from workbench.web.trial_worker import TrialRecording, TrialRequest, TrialWorker
+from workbench.core.errors import ConfigError
 
 
 class PlaybackClock:
@@ -91,7 +91,7 @@ class StageListener(Protocol):
 
 @dataclass
 class StageStats:
-    """Figures of the last trials (for `web.measure` and the docs).
+    """Figures of the last trials (for `workbench.web.measure` and the docs).
 
     Attributes:
         shown: frames pushed to listeners during the current or last trial.

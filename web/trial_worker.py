@@ -24,13 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from web.geometry import Frame
-from workbench.errors import ConfigError, WorkbenchError
-from workbench.recognition import PHASE_FEATURE_SETS
-from workbench.trial_function import StreamingTrialFunction, check_trial_fn, load_trial_fn, trial_fn_name
+from workbench.web.geometry import Frame
+from workbench.core.errors import ConfigError, WorkbenchError
+from workbench.learning.recognition import PHASE_FEATURE_SETS
+from workbench.data.trial_function import StreamingTrialFunction, check_trial_fn, load_trial_fn, trial_fn_name
 
 #: The worker's trial function, named: the server process need not import the simulation to start the worker.
-DEFAULT_TRIAL_FN = "workbench.protocol:run_trial"
+DEFAULT_TRIAL_FN = "workbench.protocol.trial:run_trial"
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,7 @@ class TrialRecording:
         started_wall: wall time (time.monotonic) at which the worker started it; None before.
         first_frame_wall: wall time of the first frame's arrival; None before.
         phase_features: phase -> (index of the first frame at which it has ended, the features available then),
-            for the phases that complete a feature set (`workbench.recognition.PHASE_FEATURE_SETS`).
+            for the phases that complete a feature set (`workbench.learning.recognition.PHASE_FEATURE_SETS`).
     """
 
     def __init__(self, request: TrialRequest):
@@ -172,7 +172,7 @@ class TrialRecording:
 def _frame_of(protocol: Any, row: dict[str, Any], index: int) -> Frame:
     """A frame from the running trial: the series row, link poses, and the object's own frame, from the
     protocol's `HandEnv.frame()` (a stand-in trial function may pass any object with an `env`)."""
-    from web.geometry import hand_links
+    from workbench.web.geometry import hand_links
 
     frame = protocol.env.frame()
     links = np.array([frame.links[name] for name in hand_links()])
@@ -188,10 +188,10 @@ def _worker_main(requests: Any, events: Any, trial_fn: StreamingTrialFunction | 
     try:
         if isinstance(trial_fn, str):
             trial_fn = load_trial_fn(trial_fn, contract="stream")
-        from web.geometry import rest_frame
+        from workbench.web.geometry import rest_frame
 
         rest_frame()  # import and warm up PyBullet, the catalog and the taxel calibration before the first click
-        from workbench import tactile
+        from workbench.sim import tactile
 
         tactile.calibration_counts_per_n(tactile.TactileConfig())
     except BaseException as exc:  # noqa: BLE001 - reported, then the worker exits
@@ -215,7 +215,7 @@ def _worker_main(requests: Any, events: Any, trial_fn: StreamingTrialFunction | 
 
         def on_tick(protocol: Any, row: dict[str, Any]) -> None:
             # a phase that completes a feature set has ended since the last tick: its features, before the
-            # frame of the next phase (live recognition, web.live)
+            # frame of the next phase (live recognition, workbench.web.live)
             for phase in getattr(protocol, "phase_end", {}):
                 if phase in PHASE_FEATURE_SETS and phase not in reported:
                     reported.add(phase)

@@ -1,6 +1,6 @@
 """Objects added from the browser: an uploaded mesh file becomes a mesh object of the server's own user catalog.
 
-The upload goes through `workbench.objects.add_mesh_object`, the same validation and errors as
+The upload goes through `workbench.objects.catalog.add_mesh_object`, the same validation and errors as
 `workbench objects add`. The catalog folder is the server's (`<runs dir>/uploaded_objects`), never the package's
 built-in set; the uploaded file is stored in it under the object's key, so a browser-chosen file name never
 becomes a path.
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from workbench.atomic import write_bytes_atomic
-from workbench.errors import AccessError, CatalogError, ConfigError, LimitError
+from workbench.core.atomic import write_bytes_atomic
+from workbench.core.errors import AccessError, CatalogError, ConfigError, LimitError
 
 UPLOAD_DIR_NAME = "uploaded_objects"
 MESH_DIR_NAME = "uploads"
@@ -107,7 +107,7 @@ def add_uploaded_object(catalog_dir: Path, settings: UploadSettings, *, filename
         CatalogError: what `add_mesh_object` refuses (key clash, unreadable mesh, zero volume, too large for the
             hand), or a file that is not a mesh; nothing is left behind.
     """
-    from workbench.objects import add_mesh_object
+    from workbench.objects.catalog import add_mesh_object
 
     if not settings.allowed:
         raise AccessError("adding objects from the browser is off on this server; expected a server started with "
@@ -122,7 +122,7 @@ def add_uploaded_object(catalog_dir: Path, settings: UploadSettings, *, filename
     folder = Path(catalog_dir)
     meshes = folder / MESH_DIR_NAME
     with _lock:
-        from workbench.objects import _KEY_PATTERN
+        from workbench.objects.catalog import _KEY_PATTERN
 
         if not _KEY_PATTERN.fullmatch(key):  # checked here too: the key names the stored file
             raise CatalogError(folder / "catalog.json", key, "key", "expected lower-case letters, digits and "

@@ -1,7 +1,7 @@
 """Checks of what a user types into the web UI; each refusal says what was expected and what arrived.
 
 Every function takes the raw widget value (usually a string) and returns the parsed value or raises
-`workbench.errors.ConfigError` (or `UnknownObjectError`), whose message the UI shows as it is.
+`workbench.core.errors.ConfigError` (or `UnknownObjectError`), whose message the UI shows as it is.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from web.access import confine
-from workbench.errors import ConfigError, DatasetError, UnknownObjectError
-from workbench.results import CONDITIONS
-from workbench.schema import DATASET_SUFFIXES
+from workbench.web.access import confine
+from workbench.core.errors import ConfigError, DatasetError, UnknownObjectError
+from workbench.protocol.results import CONDITIONS
+from workbench.data.schema import DATASET_SUFFIXES
 
 #: Playback speeds offered (label -> simulated seconds per wall second).
 SPEEDS: dict[str, float] = {
@@ -33,7 +33,7 @@ BATCH_CONDITIONS: dict[str, tuple[str, ...]] = {
     "stabilized": ("stabilized",),
     "benchmark": ("benchmark",),
 }
-#: Seeds up to 2^32 - 1: the range of a dataset's trial seeds (`workbench.dataset.trial_seed`), so any trial of
+#: Seeds up to 2^32 - 1: the range of a dataset's trial seeds (`workbench.data.dataset.trial_seed`), so any trial of
 #: a dataset can be replayed here.
 MAX_SEED = 2**32 - 1
 MAX_TRIALS = 1000

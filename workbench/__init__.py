@@ -17,7 +17,7 @@ def _pin_blas_kernels() -> None:
     products (3 x 3 rotations, 12-taxel sums) round last bits otherwise than its AVX2 ones; a trial's contact
     dynamics grow those bits into another trial (collection seed 0, the duck's stabilized trial 19: held with the
     AVX2 kernels, dropped in the squeeze with the AVX-512 ones). With one set of kernels, and numpy's
-    transcendental functions taken from the C library (`workbench.libm`), a seed gives the same bits on any such
+    transcendental functions taken from the C library (`workbench.core.libm`), a seed gives the same bits on any such
     CPU (README, "Same seed, same bits"). OpenBLAS reads OPENBLAS_CORETYPE only as it loads: this runs before
     workbench imports numpy, does nothing if numpy is already imported or the variable is set, and is inherited by
     worker processes. Other CPUs (no AVX2, not x86) keep OpenBLAS's own choice.
@@ -39,3 +39,7 @@ def _pins_blas_kernels() -> bool:
 
 
 _pin_blas_kernels()
+
+from workbench import _compat as _compat  # noqa: E402  (the old flat module names, for one release)
+
+_compat.install()

@@ -14,9 +14,9 @@ import argparse
 
 import numpy as np
 
-from workbench import settings
-from workbench.objects import load_catalog
-from workbench.protocol import TrialConfig, run_trial
+from workbench.protocol import settings
+from workbench.objects.catalog import load_catalog
+from workbench.protocol.trial import TrialConfig, run_trial
 
 
 def main(argv: list[str] | None = None) -> int:

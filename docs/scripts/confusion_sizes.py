@@ -17,7 +17,7 @@ import json
 
 import numpy as np
 
-from workbench.objects import load_catalog
+from workbench.objects.catalog import load_catalog
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,9 +20,9 @@ import argparse
 import numpy as np
 import pybullet as p
 
-from workbench.dataset import trial_seed
-from workbench.env import PINCH_FINGERS, HandEnv
-from workbench.protocol import ScriptedProtocol, TrialFailed
+from workbench.data.dataset import trial_seed
+from workbench.sim.env import PINCH_FINGERS, HandEnv
+from workbench.protocol.trial import ScriptedProtocol, TrialFailed
 
 from pinch_forces import trial_range  # docs/scripts, this script's folder
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import math
 
-from workbench.bullet import pybullet as p
-from workbench.features import ENCODER_CHANNELS
-from workbench.world import World, WorldConfig
+from workbench.core.bullet import pybullet as p
+from workbench.protocol.features import ENCODER_CHANNELS
+from workbench.sim.world import World, WorldConfig
 
 
 def _fixed_box(w: World, position_m, half_m: float = 0.003) -> int:

@@ -7,7 +7,7 @@
 Prints OpenBLAS's kernels, the committed stable-grasp demonstration's d judged again (data/stable_grasp/
 demonstrations.csv, row 0, the apple; its recorded value beside it), the status of collection seed 0's stabilized
 duck trial 19, and a SHA-256 of the features and statuses of six trials (apple, tomato soup can, sponge; both
-conditions; seed 3). Equal lines mean equal bits. Used for README, "Same seed, same bits" (workbench/libm.py and
+conditions; seed 3). Equal lines mean equal bits. Used for README, "Same seed, same bits" (workbench/core/libm.py and
 `workbench._pin_blas_kernels` say why).
 """
 
@@ -22,17 +22,17 @@ import pandas as pd
 
 
 def main() -> int:
-    from workbench.dataset import trial_seed
+    from workbench.data.dataset import trial_seed
     try:
-        from workbench.dataset import _blas_kernels
+        from workbench.data.dataset import _blas_kernels
     except ImportError:  # code from before the kernels were recorded (to compare an older checkout)
         def _blas_kernels():
             from threadpoolctl import threadpool_info
             return next((i.get("architecture") for i in threadpool_info() if i.get("internal_api") == "openblas"), None)
-    from workbench.demonstrate import judge_candidate
-    from workbench.env import HandEnv
-    from workbench.protocol import run_trial
-    from workbench.stable_grasp import DEFAULT_MODEL, OUTPUT_MOTORS
+    from workbench.protocol.demonstrate import judge_candidate
+    from workbench.sim.env import HandEnv
+    from workbench.protocol.trial import run_trial
+    from workbench.protocol.stable_grasp import DEFAULT_MODEL, OUTPUT_MOTORS
 
     row = pd.read_csv(DEFAULT_MODEL.parent / "demonstrations.csv").iloc[0]
     theta = {m: float(row[f"{m}_rad"]) for m in OUTPUT_MOTORS}

@@ -4,7 +4,7 @@ the same (docs/env.md, `workbench reproduce`'s evaluation).
     python docs/scripts/evaluation_jobs.py [--jobs 2] [--curve-repeats 10]
 
 The table: every catalog object x 20 trials x 2 conditions, each object's 45 features a random mean (seed 0) plus
-noise, all ok. It runs `workbench.experiments.evaluate` with n_jobs = 1, then with --jobs, prints both wall
+noise, all ok. It runs `workbench.learning.experiments.evaluate` with n_jobs = 1, then with --jobs, prints both wall
 times, and whether the two reports are equal apart from their timings and n_jobs.
 """
 
@@ -18,9 +18,9 @@ import numpy as np
 import pandas as pd
 
 import workbench  # noqa: F401  (first: the BLAS kernels are pinned before numpy loads them)
-from workbench.experiments import evaluate
-from workbench.features import FEATURE_COLUMNS
-from workbench.objects import load_catalog
+from workbench.learning.experiments import evaluate
+from workbench.protocol.features import FEATURE_COLUMNS
+from workbench.objects.catalog import load_catalog
 
 
 def table() -> pd.DataFrame:

@@ -2,7 +2,7 @@
 
     python docs/scripts/gridsdf_build_time.py [--objects apple,pear] [--trimesh-points 5000]
 
-For each object: nodes of its grid (`workbench.sdf.MESH_GRID_SPACING_M`), the wall time of `GridSDF` (KD-tree
+For each object: nodes of its grid (`workbench.objects.sdf.MESH_GRID_SPACING_M`), the wall time of `GridSDF` (KD-tree
 distance and column ray parity), and trimesh's `proximity.signed_distance` on `--trimesh-points` random nodes,
 extrapolated to the whole grid; the figures quoted in objects_ycb/README.md ("YCB-style meshes").
 """
@@ -15,9 +15,9 @@ import time
 import numpy as np
 import trimesh
 
-from workbench.objects import load_catalog
-from workbench.sdf import object_mesh
-from workbench.sdf import MESH_GRID_SPACING_M, GridSDF
+from workbench.objects.catalog import load_catalog
+from workbench.objects.sdf import object_mesh
+from workbench.objects.sdf import MESH_GRID_SPACING_M, GridSDF
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 import pandas as pd
 
-from workbench.features import THETA_GRASP_INIT
+from workbench.protocol.features import THETA_GRASP_INIT
 
 
 def _read(paths: list[str]) -> pd.DataFrame:

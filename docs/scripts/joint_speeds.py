@@ -17,12 +17,12 @@ import argparse
 import numpy as np
 import pybullet as p
 
-import workbench.env as env_module
-from workbench.dataset import trial_seed
-from workbench.env import HandEnv
-from workbench.gym_env import HandGymEnv
-from workbench.objects import open_catalog
-from workbench.protocol import ScriptedProtocol, TrialFailed
+import workbench.sim.env as env_module
+from workbench.data.dataset import trial_seed
+from workbench.sim.env import HandEnv
+from workbench.sim.gym import HandGymEnv
+from workbench.objects.catalog import open_catalog
+from workbench.protocol.trial import ScriptedProtocol, TrialFailed
 
 
 def protocol_peak(trials: int) -> tuple[float, str]:

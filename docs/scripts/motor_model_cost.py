@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import time
 
-from workbench.env import HandEnv
-from workbench.protocol import ScriptedProtocol
+from workbench.sim.env import HandEnv
+from workbench.protocol.trial import ScriptedProtocol
 
 
 def main() -> None:

@@ -2,7 +2,7 @@
 
     python docs/scripts/pd_plugin_cost.py [--steps 2000]
 
-The hand's motor model (workbench/hand.py, `Hand.apply`) computes, before every 2 ms physics step, the voltage
+The hand's motor model (workbench/sim/hand.py, `Hand.apply`) computes, before every 2 ms physics step, the voltage
 motors' torque-speed line st * (u - qdot / w0) and the tendons' spring-damper k (r q_m - q) - c qdot, in
 Python, from one getJointStates call, and sends them with one TORQUE_CONTROL call. Both laws are PD laws:
 kd (qdot* - qdot) with kd = st / w0, qdot* = w0 u for the motors, and kp (q* - q) - kd qdot for the tendons, so
@@ -19,13 +19,13 @@ import time
 
 import numpy as np
 
-from workbench.bullet import pybullet as p
+from workbench.core.bullet import pybullet as p
 
 
 def _drive(use_plugin: bool, steps: int) -> tuple[np.ndarray, float]:
-    from workbench.env import OPEN_POSE
-    from workbench.trial_config import TrialConfig
-    from workbench.world import World
+    from workbench.sim.env import OPEN_POSE
+    from workbench.protocol.config import TrialConfig
+    from workbench.sim.world import World
 
     w = World(TrialConfig().world)
     hand, c = w.hand, w.client

@@ -18,10 +18,10 @@ import math
 
 import numpy as np
 
-from workbench.dataset import trial_seed
-from workbench.env import HandEnv
-from workbench.objects import open_catalog
-from workbench.protocol import ScriptedProtocol, TrialFailed
+from workbench.data.dataset import trial_seed
+from workbench.sim.env import HandEnv
+from workbench.objects.catalog import open_catalog
+from workbench.protocol.trial import ScriptedProtocol, TrialFailed
 
 
 def trial_range(text: str) -> list[int]:

@@ -14,9 +14,9 @@ import collections
 import functools
 import time
 
-from workbench.bullet import pybullet as p
-from workbench.dataset import trial_seed
-from workbench.env import HandEnv
+from workbench.core.bullet import pybullet as p
+from workbench.data.dataset import trial_seed
+from workbench.sim.env import HandEnv
 
 COUNTED = ("getClosestPoints", "resetJointState")
 

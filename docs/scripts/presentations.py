@@ -19,9 +19,9 @@ import numpy as np
 
 
 def record(seed: int, trials: int, out: str) -> None:
-    from workbench.dataset import trial_seed
-    from workbench.env import HandEnv
-    from workbench.objects import open_catalog
+    from workbench.data.dataset import trial_seed
+    from workbench.sim.env import HandEnv
+    from workbench.objects.catalog import open_catalog
 
     res: dict[str, list] = {}
     with HandEnv() as env:

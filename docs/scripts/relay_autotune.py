@@ -8,7 +8,7 @@ The object-position controller is replaced by a relay, u = +h when alpha_o is be
 interval between upward zero crossings of the error); the describing function of the relay gives the ultimate
 gain Ku = 4 h / (pi a). Prints both per object, their spread over the objects, and the Tyreus-Luyben PID gains
 (Kp = Ku / 2.2, Ti = 2.2 Tu, Td = Tu / 6.3) on the 10th percentile of Ku and the median Tu, the design of
-`workbench.controllers.GripControllerConfig`. The relay must exceed the force-estimate mismatch between the two
+`workbench.protocol.controllers.GripControllerConfig`. The relay must exceed the force-estimate mismatch between the two
 fingertips, or the object drifts to a joint limit instead of cycling (h = 0.4 N does, on the tennis ball).
 """
 
@@ -18,11 +18,11 @@ import argparse
 
 import numpy as np
 
-import workbench.protocol
-from workbench import settings
-from workbench.controllers import GripController, split_setpoints
-from workbench.objects import load_catalog
-from workbench.protocol import TrialConfig, run_trial
+import workbench.protocol.trial
+from workbench.protocol import settings
+from workbench.protocol.controllers import GripController, split_setpoints
+from workbench.objects.catalog import load_catalog
+from workbench.protocol.trial import TrialConfig, run_trial
 
 
 def relay_controller(h_n: float) -> type:
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     config = settings.load(args.config, TrialConfig) if args.config else TrialConfig()
     specs = load_catalog().select(args.objects) if args.objects else list(load_catalog())
-    workbench.protocol.GripController = relay_controller(args.relay_n)
+    workbench.protocol.trial.GripController = relay_controller(args.relay_n)
     ku, tu = [], []
     for spec in specs:
         r = run_trial(spec.key, "stabilized", args.seed, record_series=True, config=config)

@@ -44,7 +44,7 @@ def run(checkout: Path, out: Path, objects: str, trials: int) -> None:
         "resume": collect,
     }
     for name, argv in commands.items():
-        done = subprocess.run(["nice", "-n", "10", sys.executable, "-m", "workbench.cli", *argv], env=env,
+        done = subprocess.run(["nice", "-n", "10", sys.executable, "-m", "workbench.commands.cli", *argv], env=env,
                               capture_output=True, text=True, cwd=out)
         (out / f"{name}.out").write_text(done.stdout)
         (out / f"{name}.err").write_text(done.stderr)

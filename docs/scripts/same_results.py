@@ -20,11 +20,11 @@ FIELDS = ("status", "message", "features", "extras", "phase_end_s", "placement",
 
 
 def results(reuse: bool) -> dict:
-    from workbench.protocol import run_trial
+    from workbench.protocol.trial import run_trial
 
     kwargs = {}
     if reuse:
-        from workbench.env import HandEnv
+        from workbench.sim.env import HandEnv
 
         kwargs["env"] = HandEnv()
     out = {}

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from web.measure import ServerProcess, launch_chromium, text_input, wait_for_scene
+from workbench.web.measure import ServerProcess, launch_chromium, text_input, wait_for_scene
 
 TIMEOUT_MS = 120_000
 #: Closes the page's notifications (the software-WebGL warning would cover the scene).

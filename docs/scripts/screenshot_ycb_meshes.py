@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from web.measure import ServerProcess, choose, launch_chromium, text_input, wait_for_scene
+from workbench.web.measure import ServerProcess, choose, launch_chromium, text_input, wait_for_scene
 
 TIMEOUT_MS = 180_000
 CLOSE_NOTIFICATIONS_JS = "() => document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())"

@@ -15,8 +15,8 @@ import time
 
 import pybullet as p
 
-from workbench.env import HandEnv
-from workbench.protocol import ScriptedProtocol
+from workbench.sim.env import HandEnv
+from workbench.protocol.trial import ScriptedProtocol
 
 #: PyBullet's default solverResidualThreshold (its quickstart guide, setPhysicsEngineParameter); the world
 #: does not change it and getPhysicsEngineParameters does not report it.

@@ -18,9 +18,9 @@ from dataclasses import replace
 
 import numpy as np
 
-import workbench.env as env_module
-from workbench.env import HandEnv
-from workbench.protocol import TrialConfig
+import workbench.sim.env as env_module
+from workbench.sim.env import HandEnv
+from workbench.protocol.trial import TrialConfig
 
 
 def main() -> None:

@@ -3,7 +3,7 @@
     python docs/scripts/tactile_read_cost.py [--objects apple,orange,...]
 
 `workbench bench` times the read on the tennis ball (an analytic sphere SDF); this runs the same measurement
-(`workbench.bench.bench_physics`: a benchmark trial held through its stabilize phase, then 2000 reads of the
+(`workbench.commands.bench.bench_physics`: a benchmark trial held through its stabilize phase, then 2000 reads of the
 thumb with the trial's noise Generator) on the objects given, so that the cost of the YCB-style meshes' GridSDF
 can be compared with it (objects_ycb/README.md, "YCB-style meshes"). `--sdf-only` times the signed-distance query
 alone: the 647 cover points of a read, in the taxel model's layout (the transpose of a (3, n) array), CPU time
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 
-from workbench.bench import bench_physics
+from workbench.commands.bench import bench_physics
 
 DEFAULT = "tennis_ball,apple,orange,lemon,strawberry,pear,peach,plum,baseball"
 
@@ -39,9 +39,9 @@ def _sdf_only(keys: list[str], calls: int = 20000) -> int:
 
     import numpy as np
 
-    from workbench import tactile
-    from workbench.objects import load_catalog
-    from workbench.sdf import sdf_for
+    from workbench.sim import tactile
+    from workbench.objects.catalog import load_catalog
+    from workbench.objects.sdf import sdf_for
 
     geo = tactile.sensor_geometry(tactile.TactileConfig())
     catalog = load_catalog()

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from workbench.tactile import PROBES, TactileConfig, force_estimate_n, probe_counts
+from workbench.sim.tactile import PROBES, TactileConfig, force_estimate_n, probe_counts
 
 CFG = TactileConfig().noise_free()
 #: grasp widths (mm) of the catalog's hard round objects (objects_ycb/catalog): golf ball, plum, lemon, peach,

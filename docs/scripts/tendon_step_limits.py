@@ -11,7 +11,7 @@ has the armature matrix J_a [[n, n-1, ..], ..., [1, .., 1]] (3 x 3 for ring and 
 pairs), whose smallest eigenvalue is the lightest mode (the phalanges' own inertia, 1.2e-6 kg m^2 for a distal
 one, only adds to it: these are bounds).
 
-It prints, from the defaults of `workbench.hand.TendonConfig`:
+It prints, from the defaults of `workbench.sim.hand.TendonConfig`:
 - the lightest modes and the largest stable step of the explicit spring and damper;
 - what a backward-Euler (implicit) tendon torque computed outside the solver does: without the contact impulses
   of the same step (only the solver knows them) its torque at rest is the spring's divided by
@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from workbench.hand import MotorModelConfig, TendonConfig
+from workbench.sim.hand import MotorModelConfig, TendonConfig
 
 
 def chain_inertia(n: int) -> np.ndarray:
@@ -74,8 +74,8 @@ def main() -> None:
               f"{math.sqrt(k / need) / (2 * math.pi):.1f} Hz (the 20 ms control loop resolves up to 25 Hz), a distal "
               f"pair's two armatures {2 * need / rotor:.0%} of the proximal rotor's {rotor:g} kg m^2")
     print("\nthe hand's mass matrix from PyBullet (calculateMassMatrix, the default hand at its open pose):", flush=True)
-    from workbench.bullet import pybullet as p
-    from workbench.env import HandEnv
+    from workbench.core.bullet import pybullet as p
+    from workbench.sim.env import HandEnv
 
     with HandEnv() as env:
         env.reset(object_key="golf_ball", seed=0, observe=False)

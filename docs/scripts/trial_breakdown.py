@@ -2,7 +2,7 @@
 
     python docs/scripts/trial_breakdown.py [--seed 1] [--objects tennis_ball,tomato_soup_can,...]
 
-Runs the bench's objects (`workbench.bench.BENCH_OBJECTS`) in both conditions, one trial each, in one reused
+Runs the bench's objects (`workbench.commands.bench.BENCH_OBJECTS`) in both conditions, one trial each, in one reused
 environment (one warm-up trial first, so that the SDF grids and caches are built), with a wall-clock timer around
 each of these calls (the timers cost about half a microsecond a call):
 
@@ -23,8 +23,8 @@ import collections
 import functools
 import time
 
-from workbench.bench import BENCH_OBJECTS
-from workbench.bullet import pybullet as p
+from workbench.commands.bench import BENCH_OBJECTS
+from workbench.core.bullet import pybullet as p
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,9 +33,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--objects", default=",".join(BENCH_OBJECTS))
     args = ap.parse_args(argv)
 
-    from workbench import env as env_module
-    from workbench import hand, tactile, world
-    from workbench.protocol import run_trial
+    from workbench.sim import env as env_module
+    from workbench.sim import hand
+    from workbench.sim import tactile
+    from workbench.sim import world
+    from workbench.protocol.trial import run_trial
 
     spent: dict[str, float] = collections.defaultdict(float)
     calls: collections.Counter = collections.Counter()

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-TENDON_K_N_M_PER_RAD = 3.0  # workbench.hand.TendonConfig's default
+TENDON_K_N_M_PER_RAD = 3.0  # workbench.sim.hand.TendonConfig's default
 RATIO = 1.0 / 3.0  # ring_1..3 and little_1..3 per motor radian
 
 

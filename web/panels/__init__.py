@@ -1,1 +1,1 @@
-"""The panels of a browser tab, one module each; `web.session.Session` puts them together."""
+"""The panels of a browser tab, one module each; `workbench.web.session.Session` puts them together."""

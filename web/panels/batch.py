@@ -6,14 +6,14 @@ from typing import Any, Literal
 
 import viser
 
-from web import validation
-from web.background import BatchJob
-from web.panels.host import SessionHost
-from workbench.errors import WorkbenchError
+from workbench.web import validation
+from workbench.web.background import BatchJob
+from workbench.web.panels.host import SessionHost
+from workbench.core.errors import WorkbenchError
 
 
 class BatchPanel:
-    """The Batch tab of a `web.session.Session`."""
+    """The Batch tab of a `workbench.web.session.Session`."""
 
     app: SessionHost
     client: viser.ClientHandle

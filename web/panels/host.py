@@ -1,7 +1,7 @@
 """What a tab's panels need from the server they belong to: `SessionHost` and the settings it carries.
 
-`web.app.WorkbenchApp` provides both (tests/test_web_session.py checks it); the panels (`web.panels.*`) and
-`web.session.Session` use nothing else of the app, so the tab never imports the app.
+`workbench.web.app.WorkbenchApp` provides both (tests/test_web_session.py checks it); the panels (`workbench.web.panels.*`) and
+`workbench.web.session.Session` use nothing else of the app, so the tab never imports the app.
 """
 
 from __future__ import annotations
@@ -12,17 +12,17 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from web.background import BatchJob, EvaluationJob
-from web.geometry import Frame
-from web.limits import ServeLimits
-from web.live import RecognizerCache
-from web.stage import TrialStage
-from web.uploads import UploadSettings
-from workbench.objects import Catalog
+from workbench.web.background import BatchJob, EvaluationJob
+from workbench.web.geometry import Frame
+from workbench.web.limits import ServeLimits
+from workbench.web.live import RecognizerCache
+from workbench.web.stage import TrialStage
+from workbench.web.uploads import UploadSettings
+from workbench.objects.catalog import Catalog
 
 
 class ServeSettings(Protocol):
-    """The server settings a tab reads (`web.app.ServeConfig` provides them)."""
+    """The server settings a tab reads (`workbench.web.app.ServeConfig` provides them)."""
 
     dataset: Path | None
     plot_hz: float
@@ -36,7 +36,7 @@ class ServeSettings(Protocol):
 
 
 class SessionHost(Protocol):
-    """What a tab needs from the server it belongs to (`web.app.WorkbenchApp` provides it).
+    """What a tab needs from the server it belongs to (`workbench.web.app.WorkbenchApp` provides it).
 
     The tab sends its requests through these; the server calls the tab's `on_*` methods back.
     """

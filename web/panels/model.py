@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from web.panels.host import SessionHost
+from workbench.web.panels.host import SessionHost
 
 
 class ModelPanel:
-    """The Stable grasp tab of a `web.session.Session`."""
+    """The Stable grasp tab of a `workbench.web.session.Session`."""
 
     app: SessionHost
 

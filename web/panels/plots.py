@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import viser
 
-from web import figures, geometry
-from web.trial_worker import TrialRecording
+from workbench.web import figures, geometry
+from workbench.web.trial_worker import TrialRecording
 
 DEG = 180.0 / math.pi
 
@@ -58,7 +58,7 @@ def plot_series(rows: list[dict[str, Any]], key: str) -> tuple[np.ndarray, ...]:
 
 
 class PlotsPanel:
-    """The live plots and taxel heatmap of a `web.session.Session`."""
+    """The live plots and taxel heatmap of a `workbench.web.session.Session`."""
 
     def _build_plots(self, gui: viser.GuiApi) -> None:
         self.plots: dict[str, Any] = {}

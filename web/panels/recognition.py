@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from web.live import recognition_markdown
-from web.trial_worker import TrialRecording
+from workbench.web.live import recognition_markdown
+from workbench.web.trial_worker import TrialRecording
 
 
 class RecognitionPanel:
-    """The Trial tab's "live recognition (top 5)" folder of a `web.session.Session`."""
+    """The Trial tab's "live recognition (top 5)" folder of a `workbench.web.session.Session`."""
 
     def _recognition_text(self, rec: TrialRecording | None, index: int) -> str:
         if rec is None:

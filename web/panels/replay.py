@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import viser
 
-from web import figures
-from web.panels.host import SessionHost
-from web.panels.plots import summary_markdown
-from web.trial_worker import TrialRecording
+from workbench.web import figures
+from workbench.web.panels.host import SessionHost
+from workbench.web.panels.plots import summary_markdown
+from workbench.web.trial_worker import TrialRecording
 
 NO_TRIAL = "(no finished trial yet)"
 
 
 class ReplayPanel:
-    """The Trial tab's "replay a finished trial" folder of a `web.session.Session`."""
+    """The Trial tab's "replay a finished trial" folder of a `workbench.web.session.Session`."""
 
     app: SessionHost
     client: viser.ClientHandle

@@ -8,15 +8,15 @@ from typing import Any
 import numpy as np
 import viser
 
-from web import ablation_view, figures, validation
-from web.panels.host import SessionHost
-from workbench.errors import WorkbenchError
-from workbench.features import FEATURE_SETS
-from workbench.results import CONDITIONS
+from workbench.web import ablation_view, figures, validation
+from workbench.web.panels.host import SessionHost
+from workbench.core.errors import WorkbenchError
+from workbench.protocol.features import FEATURE_SETS
+from workbench.protocol.results import CONDITIONS
 
 
 class ResultsPanel:
-    """The Results tab of a `web.session.Session`."""
+    """The Results tab of a `workbench.web.session.Session`."""
 
     app: SessionHost
     client: viser.ClientHandle
@@ -122,7 +122,7 @@ class ResultsPanel:
         if confusion is None:
             self.confusion_image.visible = False
             return
-        from workbench.plots import confusion_name, plot_confusion
+        from workbench.learning.plots import confusion_name, plot_confusion
 
         path = job.out_dir / confusion_name(condition, name)
         if not path.exists():

@@ -1,23 +1,23 @@
 """The Trial tab: the trial form (object, condition, seed, speed), pause, the view, and adding an object
-from a mesh file. The replay folder it holds is `web.panels.replay`'s, the live recognition folder
-`web.panels.recognition`'s."""
+from a mesh file. The replay folder it holds is `workbench.web.panels.replay`'s, the live recognition folder
+`workbench.web.panels.recognition`'s."""
 
 from __future__ import annotations
 
 import viser
 
-from web import figures, geometry, uploads, validation
-from web.panels.host import SessionHost
-from web.panels.replay import NO_TRIAL
-from web.trial_worker import TrialRequest
-from workbench.errors import LimitError, WorkbenchError
-from workbench.results import CONDITIONS
+from workbench.web import figures, geometry, uploads, validation
+from workbench.web.panels.host import SessionHost
+from workbench.web.panels.replay import NO_TRIAL
+from workbench.web.trial_worker import TrialRequest
+from workbench.core.errors import LimitError, WorkbenchError
+from workbench.protocol.results import CONDITIONS
 
 CAMERA_LABELS = {"pinch close-up": "pinch", "whole hand": "hand"}
 
 
 class TrialPanel:
-    """The Trial tab of a `web.session.Session`."""
+    """The Trial tab of a `workbench.web.session.Session`."""
 
     app: SessionHost
     client: viser.ClientHandle
@@ -96,7 +96,7 @@ class TrialPanel:
 
     def _build_upload_folder(self, gui: viser.GuiApi) -> None:
         """The Trial tab's "add an object from a mesh file": key, mass, softness, units, then the upload."""
-        from workbench.objects import SOFTNESS
+        from workbench.objects.catalog import SOFTNESS
 
         settings = self.app.config.uploads
         with gui.add_folder("add an object from a mesh file", expand_by_default=False):
@@ -130,7 +130,7 @@ class TrialPanel:
         except WorkbenchError as exc:
             self.refuse(self.upload_md, exc)
             return False
-        from workbench.mesh_objects import describe
+        from workbench.objects.mesh import describe
 
         self.upload_md.content = "Added:\n```\n" + describe(spec, geometry_) + "\n```"
         self.object_dd.value = spec.key

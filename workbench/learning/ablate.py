@@ -1,0 +1,416 @@
+"""The experiments the paper could not run: `workbench ablate [--quick] [--out DIR] [--workers N]`.
+
+Every variant is collected with `workbench.data.dataset.collect` on the same seeds, hence the same operator
+placements (a trial's seed depends on the collection seed, the object and the trial index only), so variants
+differ only in what is ablated. Collections land in `DIR/trials/<variant>.parquet` and are resumable.
+
+1. Layers of the stabilizer (`layers`): `full` (the stabilized condition); `gmm_off` (the paper's benchmark);
+   `benchmark_model_mean` (the benchmark with Theta_np at the stable-grasp model's mean, so that it differs from
+   the stabilizer in alpha_o^r and in Theta_np's dependence on d only); `high_level_off` (fixed force set-points,
+   no object-position control); `position_pinch` (the force loops replaced by a position-controlled pinch).
+2. Sensor noise (`noise`): the stabilized condition with the taxel noise (`world.tactile.noise_counts`) and the
+   encoder noise (`ENCODER_NOISE_PATH`) swept from 0; each level is a full collection.
+3. Classifiers (`classifiers`): kernel RLS (the paper's), an RBF SVM, a random forest, k-NN and logistic
+   regression, each behind a StandardScaler, on the same 4 folds of the `full` collection, with their fit times
+   (wall clock, machine dependent). Hyper-parameters are chosen by an inner 3-fold grid search on the training
+   folds only (kernel RLS by its own leave-out selection).
+4. Placement generalisation (`placement`): the stabilized condition collected with a narrow operator spread
+   (every range of `OperatorConfig` halved) and the default, wide one: 4-fold CV within each, and trained on
+   the narrow trials of the training folds, tested on the wide trials of the test fold (so no trial index is on
+   both sides).
+
+Variants (1) and (2) are scored by 4-fold CV of kernel RLS (`workbench.learning.experiments.evaluate`), with McNemar's
+exact test against `full` on the trials ok in both (paired by object and trial index).
+
+The report's text tables and plots are `workbench.learning.ablation_report`'s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from workbench.core import paths
+from workbench.core.errors import ConfigError
+from workbench.data.trial_function import TrialFunction
+
+#: Where the encoder noise lives in `TrialConfig` (the hall-effect encoder model's noise, deg). If the field is
+#: missing from this version of the hand model, the encoder sweep is skipped with a warning.
+ENCODER_NOISE_PATH = "world.hand.encoder.noise_deg"
+TAXEL_NOISE_PATH = "world.tactile.noise_counts"
+TAXEL_NOISE_COUNTS: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0, 20.0)
+ENCODER_NOISE_DEG: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 4.0)
+#: Feature sets each variant is scored on.
+SCORED_SETS: tuple[str, ...] = ("theta_grasp_init", "tau", "all")
+CLASSIFIER_SETS: tuple[str, ...] = ("theta_all", "tau", "all")
+#: Reliable objects spanning the softness classes and shapes, for `--quick`.
+QUICK_OBJECTS: tuple[str, ...] = ("apple", "tennis_ball", "sponge", "golf_ball", "racquetball", "foam_brick")
+QUICK_TRIALS = 8
+TEXT_NAME = "ablation.txt"
+JSON_NAME = "ablation.json"
+
+#: name -> (condition, ProtocolConfig overrides, what it ablates)
+LAYER_VARIANTS: dict[str, tuple[str, dict[str, Any], str]] = {
+    "full": ("stabilized", {}, "the full stabilizer"),
+    "gmm_off": ("benchmark", {}, "stable-grasp model off (the paper's benchmark)"),
+    "benchmark_model_mean": ("benchmark", {"benchmark_theta_np": "model_mean"},
+                             "benchmark with Theta_np at the model's mean"),
+    "high_level_off": ("stabilized", {"high_level": False}, "object-position controller off (fixed set-points)"),
+    "position_pinch": ("stabilized", {"pinch": "position"}, "force loops replaced by a position-controlled pinch"),
+}
+
+
+def with_setting(config: Any, path: str, value: Any) -> Any:
+    """A copy of a (nested, frozen) config dataclass with the field at a dotted path replaced.
+
+    Args:
+        config: e.g. a `TrialConfig`.
+        path: e.g. "world.tactile.noise_counts".
+        value: the new value (validated by the dataclass's `__post_init__`).
+
+    Raises:
+        ConfigError: a path component names no field; the message lists the fields there.
+    """
+    head, _, rest = path.partition(".")
+    if not (dataclasses.is_dataclass(config) and not isinstance(config, type)):
+        raise ConfigError(f"invalid setting path {path!r}: {type(config).__name__} is not a config dataclass")
+    names = [f.name for f in dataclasses.fields(config)]
+    if head not in names:
+        raise ConfigError(f"invalid setting path {path!r}: {type(config).__name__} has no field {head!r}; "
+                          f"fields: {', '.join(names)}")
+    new = with_setting(getattr(config, head), rest, value) if rest else value
+    return dataclasses.replace(config, **{head: new})
+
+
+def has_setting(config: Any, path: str) -> bool:
+    try:
+        with_setting(config, path, _get(config, path))
+    except (ConfigError, AttributeError):
+        return False
+    return True
+
+
+def _get(config: Any, path: str) -> Any:
+    for part in path.split("."):
+        config = getattr(config, part)
+    return config
+
+
+@dataclasses.dataclass(frozen=True)
+class AblationSettings:
+    """What `ablate` runs.
+
+    Attributes:
+        objects: catalog selection ("all", "ycb" or keys).
+        trials: trials per object and variant (>= 4: 4-fold CV).
+        seed: the collection seed (placements) and the folds' seed.
+        workers: worker processes per collection.
+        taxel_noise_counts: taxel noise levels (counts), from 0.
+        encoder_noise_deg: encoder noise levels (deg), from 0.
+        narrow_factor: the narrow operator spread's ranges as a fraction of the default ones.
+        feature_sets: the feature sets every variant is scored on (kernel RLS).
+        classifier_sets: the feature sets the classifiers are compared on.
+    """
+
+    objects: str = "all"
+    trials: int = 20
+    seed: int = 0
+    workers: int = 2
+    taxel_noise_counts: tuple[float, ...] = TAXEL_NOISE_COUNTS
+    encoder_noise_deg: tuple[float, ...] = ENCODER_NOISE_DEG
+    narrow_factor: float = 0.5
+    feature_sets: tuple[str, ...] = SCORED_SETS
+    classifier_sets: tuple[str, ...] = CLASSIFIER_SETS
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.trials, int) and self.trials >= 4):
+            raise ConfigError.out_of_range("trials", self.trials, "an integer >= 4 (4-fold cross-validation)")
+        if not (isinstance(self.workers, int) and self.workers >= 1):
+            raise ConfigError.out_of_range("workers", self.workers, "an integer >= 1")
+        for name in ("taxel_noise_counts", "encoder_noise_deg"):
+            levels = getattr(self, name)
+            if len(levels) < 2 or levels[0] != 0 or any(b <= a for a, b in zip(levels, levels[1:])):
+                raise ConfigError.out_of_range(name, levels, "increasing levels starting at 0")
+        if not 0 < self.narrow_factor < 1:
+            raise ConfigError.out_of_range("narrow_factor", self.narrow_factor, "in (0, 1)")
+        from workbench.protocol.features import FEATURE_SETS
+
+        for name in ("feature_sets", "classifier_sets"):
+            sets = getattr(self, name)
+            if not sets or any(f not in FEATURE_SETS for f in sets):
+                raise ConfigError.out_of_range(name, sets, f"a non-empty subset of {', '.join(FEATURE_SETS)}")
+
+    @classmethod
+    def quick(cls, **overrides: Any) -> "AblationSettings":
+        """6 objects x 8 trials, 4 noise levels each: about 700 trials (measured in the README)."""
+        base = dict(objects=",".join(QUICK_OBJECTS), trials=QUICK_TRIALS, taxel_noise_counts=(0.0, 5.0, 10.0, 20.0),
+                    encoder_noise_deg=(0.0, 1.0, 2.0, 4.0))
+        return cls(**{**base, **overrides})
+
+
+class _Collector:
+    """Collects each distinct (condition, config) once into `trials/<name>.parquet`."""
+
+    def __init__(self, out: Path, settings: AblationSettings, progress: bool, trial_fn: TrialFunction | None = None):
+        self.out, self.settings, self.progress, self.trial_fn = out, settings, progress, trial_fn
+        self.done: dict[str, tuple[str, pd.DataFrame]] = {}
+        self.wall_s: dict[str, float] = {}
+
+    def __call__(self, name: str, condition: str, config: Any) -> pd.DataFrame:
+        from workbench.data.dataset import collect
+
+        key = f"{condition}:{dataclasses.asdict(config)!r}"
+        if key in self.done:
+            return self.done[key][1]
+        t0 = time.perf_counter()
+        df = collect(objects=self.settings.objects, trials=self.settings.trials, conditions=condition,
+                     out=self.out / "trials" / f"{name}.parquet", workers=self.settings.workers,
+                     seed=self.settings.seed, config=config, progress=self.progress, trial_fn=self.trial_fn)
+        self.wall_s[name] = time.perf_counter() - t0
+        self.done[key] = (name, df)
+        return df
+
+
+def _score(df: pd.DataFrame, condition: str, seed: int, sets: Sequence[str] = SCORED_SETS) -> dict[str, Any]:
+    """Kernel RLS, 4-fold CV per feature set; empty when fewer than 2 objects have 4 ok trials (a variant that
+    fails most trials has no accuracy, its ok rate says why)."""
+    from workbench.core.errors import DatasetError
+    from workbench.learning.experiments import evaluate
+
+    try:
+        report = evaluate(df, seed=seed, curve_repeats=0, feature_sets=list(sets))
+    except DatasetError:
+        return {}
+    return report.table_i.get(condition, {})
+
+
+def _variant_row(df: pd.DataFrame, condition: str, cv: Mapping[str, Any], reference: Mapping[str, Any] | None):
+    from workbench.learning.experiments import mcnemar
+
+    ok = df[df["status"] == "ok"]
+    if "x_alpha_stabilized_rad" in ok.columns:
+        alpha = ok.groupby("object", observed=True)["x_alpha_stabilized_rad"].std(ddof=1).dropna()
+    else:
+        alpha = pd.Series(dtype=float)
+    row: dict[str, Any] = {
+        "condition": condition,
+        "n_trials": int(len(df)),
+        "ok_rate": float(len(ok) / len(df)) if len(df) else float("nan"),
+        "alpha_std_median_rad": float(alpha.median()) if len(alpha) else float("nan"),
+        "accuracy": {name: {"mean": r.mean, "std": r.std, "n_objects": len(r.labels), "n_trials": int(r.y_true.size)}
+                     for name, r in cv.items()},
+    }
+    if reference is not None and "all" in cv and "all" in reference:
+        row["mcnemar_vs_full_all"] = mcnemar(reference["all"], cv["all"])
+    return row
+
+
+def run_layers(collector: _Collector, settings: AblationSettings, base: Any) -> dict[str, Any]:
+    """Ablation (1): the stabilizer's layers, on the same placements."""
+    rows: dict[str, Any] = {}
+    reference = None
+    for name, (condition, overrides, what) in LAYER_VARIANTS.items():
+        config = dataclasses.replace(base, protocol=dataclasses.replace(base.protocol, **overrides))
+        df = collector(name, condition, config)
+        cv = _score(df, condition, settings.seed, settings.feature_sets)
+        if name == "full":
+            reference = cv
+        rows[name] = {"what": what, **_variant_row(df, condition, cv, None if name == "full" else reference)}
+    return rows
+
+
+def run_noise(collector: _Collector, settings: AblationSettings, base: Any, warnings: list[str]) -> dict[str, Any]:
+    """Ablation (2): taxel and encoder noise sweeps, stabilized condition."""
+    out: dict[str, Any] = {}
+    full = _score(collector("full", "stabilized", base), "stabilized", settings.seed, settings.feature_sets)
+    for sweep, path, levels, unit in (("taxel", TAXEL_NOISE_PATH, settings.taxel_noise_counts, "counts"),
+                                      ("encoder", ENCODER_NOISE_PATH, settings.encoder_noise_deg, "deg")):
+        if not has_setting(base, path):
+            warnings.append(f"{sweep} noise sweep skipped: TrialConfig has no setting {path!r} "
+                            f"(workbench.learning.ablate.{sweep.upper()}_NOISE_PATH)")
+            continue
+        rows = []
+        for level in levels:
+            name = f"noise_{sweep}_{level:g}{unit}"
+            df = collector(name, "stabilized", with_setting(base, path, float(level)))
+            cv = _score(df, "stabilized", settings.seed, settings.feature_sets)
+            rows.append({"level": float(level), **_variant_row(df, "stabilized", cv, full)})
+        out[sweep] = {"path": path, "unit": unit, "default": float(_get(base, path)), "levels": rows}
+    return out
+
+
+def _classifiers(seed: int) -> dict[str, tuple[Any, dict[str, list]]]:
+    """name -> (estimator, inner grid), every one behind a StandardScaler."""
+    from sklearn.ensemble import RandomForestClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.neighbors import KNeighborsClassifier
+    from sklearn.svm import SVC
+
+    from workbench.learning.krls import KernelRLSClassifier
+
+    return {
+        "kernel_rls": (KernelRLSClassifier(random_state=seed), {}),
+        "svm_rbf": (SVC(kernel="rbf"), {"clf__C": [1.0, 10.0, 100.0]}),
+        "random_forest": (RandomForestClassifier(n_estimators=200, random_state=seed), {}),
+        "knn": (KNeighborsClassifier(), {"clf__n_neighbors": [1, 3, 5]}),
+        "logistic_regression": (LogisticRegression(max_iter=5000), {"clf__C": [0.1, 1.0, 10.0]}),
+    }
+
+
+def run_classifiers(df: pd.DataFrame, settings: AblationSettings) -> dict[str, Any]:
+    """Ablation (3): classifiers on the same folds of the full (stabilized) collection."""
+    from sklearn.base import clone
+    from sklearn.model_selection import GridSearchCV, StratifiedKFold
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+    from threadpoolctl import threadpool_limits
+
+    from workbench.protocol.features import feature_matrix
+
+    ok = df[df["status"] == "ok"]
+    counts = ok["object"].value_counts()
+    ok = ok[ok["object"].isin(list(counts.index[counts >= 4]))].sort_values(["object", "trial"])
+    labels = sorted(ok["object"].unique())
+    y = ok["object"].map({o: i for i, o in enumerate(labels)}).to_numpy(int)
+    folds = list(StratifiedKFold(4, shuffle=True, random_state=settings.seed).split(np.zeros((y.size, 1)), y))
+    out: dict[str, Any] = {"n_objects": len(labels), "n_trials": int(y.size), "results": {}}
+    for name, (estimator, grid) in _classifiers(settings.seed).items():
+        per_set = {}
+        for fs in settings.classifier_sets:
+            X = feature_matrix(ok, fs)
+            accs, fit_s = [], []
+            for train, test in folds:
+                model = Pipeline([("scale", StandardScaler()), ("clf", clone(estimator))])
+                inner = int(min(3, np.bincount(y[train]).min()))
+                # k-NN's k cannot exceed an inner training fold (tiny --objects/--trials settings)
+                fold_size = (len(train) * (inner - 1)) // max(inner, 1)
+                grid_here = {k: [v for v in vals if k != "clf__n_neighbors" or v <= fold_size]
+                             for k, vals in grid.items()}
+                if grid_here and inner >= 2 and all(grid_here.values()):
+                    model = GridSearchCV(model, grid_here, cv=StratifiedKFold(inner, shuffle=True,
+                                                                              random_state=settings.seed))
+                t0 = time.perf_counter()
+                with threadpool_limits(limits=1, user_api="blas"):
+                    model.fit(X[train], y[train])
+                fit_s.append(time.perf_counter() - t0)
+                accs.append(float(np.mean(model.predict(X[test]) == y[test])))
+            per_set[fs] = {"mean": float(np.mean(accs)), "std": float(np.std(accs, ddof=1)), "folds": accs,
+                           "fit_time_s": float(np.mean(fit_s))}
+        out["results"][name] = per_set
+    return out
+
+
+def run_placement(collector: _Collector, settings: AblationSettings, base: Any) -> dict[str, Any]:
+    """Ablation (4): trained on a narrow operator spread, tested on the wide (default) one."""
+    from sklearn.model_selection import StratifiedKFold
+
+    from workbench.learning.crossval import fit_predict
+    from workbench.protocol.features import feature_matrix
+
+    op, f = base.operator, settings.narrow_factor
+    narrow_op = dataclasses.replace(op, lateral_range_m=f * op.lateral_range_m, axial_range_m=f * op.axial_range_m,
+                                    roll_range_deg=f * op.roll_range_deg, pitch_range_deg=f * op.pitch_range_deg,
+                                    yaw_range_deg=f * op.yaw_range_deg)
+    wide = collector("full", "stabilized", base)
+    narrow = collector("placement_narrow", "stabilized", dataclasses.replace(base, operator=narrow_op))
+    out: dict[str, Any] = {"narrow_operator": dataclasses.asdict(narrow_op), "wide_operator": dataclasses.asdict(op)}
+    for name, df in (("narrow_cv", narrow), ("wide_cv", wide)):
+        cv = _score(df, "stabilized", settings.seed, settings.feature_sets)
+        out[name] = {fs: {"mean": r.mean, "std": r.std, "n_objects": len(r.labels)} for fs, r in cv.items()}
+    # narrow -> wide on the wide collection's folds: test on wide trials of fold k, train on narrow trials of the
+    # other folds' (object, trial) indices
+    w = wide[wide["status"] == "ok"]
+    n = narrow[narrow["status"] == "ok"]
+    # objects with enough ok wide trials for 4 folds, and ok narrow trials to train on
+    wide_counts = w["object"].value_counts()
+    both = sorted(set(wide_counts.index[wide_counts >= 4]) & set(n["object"]))
+    w = w[w["object"].isin(both)].sort_values(["object", "trial"]).reset_index(drop=True)
+    index = {o: i for i, o in enumerate(both)}
+    y_w = w["object"].map(index).to_numpy(int)
+    if len(both) < 2:
+        out["narrow_to_wide"] = None
+        return out
+    folds = list(StratifiedKFold(4, shuffle=True, random_state=settings.seed).split(np.zeros((y_w.size, 1)), y_w))
+    transfer = {}
+    for fs in settings.feature_sets:
+        accs = []
+        for _, test in folds:
+            held = set(zip(w.loc[test, "object"], w.loc[test, "trial"]))
+            keep = np.array([(o, t) not in held for o, t in zip(n["object"], n["trial"])], dtype=bool)
+            train = n[keep & n["object"].isin(both).to_numpy()]
+            pred, _, _ = fit_predict(feature_matrix(train, fs), train["object"].map(index).to_numpy(int),
+                                      feature_matrix(w.loc[test], fs), settings.seed)
+            accs.append(float(np.mean(pred == y_w[test])))
+        transfer[fs] = {"mean": float(np.mean(accs)), "std": float(np.std(accs, ddof=1)), "folds": accs,
+                        "n_objects": len(both)}
+    out["narrow_to_wide"] = transfer
+    return out
+
+
+def ablate(settings: AblationSettings, *, out: str | os.PathLike, base_config: Any = None,
+           progress: bool = True, trial_fn: TrialFunction | None = None) -> dict[str, Any]:
+    """Run the four ablations (module docstring) and return their JSON-able report.
+
+    Args:
+        settings: objects, trials, seeds, workers, noise levels.
+        out: directory for the collections (`trials/`); created.
+        base_config: the `TrialConfig` every variant starts from (None: the default).
+        progress: progress bars of the collections on stderr.
+        trial_fn: the trial function (None: `workbench.protocol.trial.run_trial`; tests pass a stand-in).
+
+    Returns:
+        {"settings", "layers", "noise", "classifiers", "placement", "warnings", "collection_wall_s"}.
+    """
+    from workbench.core.atomic import jsonable
+    from workbench.protocol.trial import TrialConfig
+
+    base = TrialConfig() if base_config is None else base_config
+    out = Path(out)
+    collector = _Collector(out, settings, progress, trial_fn)
+    warnings: list[str] = []
+    t0 = time.perf_counter()
+    layers = run_layers(collector, settings, base)
+    noise = run_noise(collector, settings, base, warnings)
+    classifiers = run_classifiers(collector("full", "stabilized", base), settings)
+    placement = run_placement(collector, settings, base)
+    return jsonable({
+        "settings": dataclasses.asdict(settings), "layers": layers, "noise": noise, "classifiers": classifiers,
+        "placement": placement, "warnings": warnings, "collection_wall_s": dict(collector.wall_s),
+        "total_wall_s": time.perf_counter() - t0,
+    })
+
+
+def configure_ablate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true",
+                        help=f"{len(QUICK_OBJECTS)} objects x {QUICK_TRIALS} trials, 4 noise levels per sweep")
+    parser.add_argument("--out", default=None, help="directory for the collections, report and plots "
+                                                       "(default ./ablate, --quick ./ablate-quick)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes per collection (default 2)")
+    parser.add_argument("--objects", default=None, help="catalog selection (default: all; --quick: 6 objects)")
+    parser.add_argument("--trials", type=int, default=None, help="trials per object and variant (default 20; "
+                                                                 f"--quick {QUICK_TRIALS})")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def run_ablate(args: argparse.Namespace) -> int:
+    from workbench.learning.ablation_report import format_ablation, write_ablation_plots
+    from workbench.core.atomic import write_report
+
+    overrides = {k: v for k, v in (("objects", args.objects), ("trials", args.trials)) if v is not None}
+    overrides.update(seed=args.seed, workers=args.workers)
+    settings = AblationSettings.quick(**overrides) if args.quick else AblationSettings(**overrides)
+    out = Path(args.out) if args.out else paths.default_ablate_dir(quick=args.quick)
+    data = ablate(settings, out=out, progress=not args.no_progress)
+    text = format_ablation(data)
+    print(text)
+    write_report(out, text_name=TEXT_NAME, text=text, json_name=JSON_NAME, data=data, plots=write_ablation_plots)
+    return 0

@@ -1,0 +1,126 @@
+"""The ablation report (`workbench ablate`'s output): its text tables and its plots, from the report's data.
+
+`workbench.learning.ablate.ablate` runs the experiments and returns the data; `workbench.web.ablation_view` draws the plots again
+from the JSON file.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _pct(entry: Mapping[str, Any] | None) -> str:
+    if not entry or entry.get("mean") is None:
+        return "-"
+    std = entry.get("std")
+    return f"{100 * entry['mean']:5.1f}" + (f" +- {100 * std:4.1f}" if std is not None else "")
+
+
+def _p(m: Mapping[str, Any] | None) -> str:
+    return "-" if not m or m.get("p") is None else f"{m['p']:.2g} ({m['n']})"
+
+
+def format_ablation(data: Mapping[str, Any]) -> str:
+    """The four ablations as text tables."""
+    s = data["settings"]
+    sets, csets = s["feature_sets"], s["classifier_sets"]
+    lines = [f"Ablations (`workbench ablate`): objects {s['objects']}, {s['trials']} trials per object and variant, "
+             f"seed {s['seed']}, the same placements in every variant; accuracy (%) of kernel RLS, 4-fold CV", ""]
+    head = f"{'':24}{'ok %':>7}{'alpha std':>10}" + "".join(f"{n:>18}" for n in sets) + f"{'McNemar p (pairs)':>20}"
+    lines += ["1. Layers of the stabilizer", head]
+    for name, r in data["layers"].items():
+        lines.append(f"{name:24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
+                     + "".join(f"{_pct(r['accuracy'].get(n)):>18}" for n in sets)
+                     + f"{_p(r.get('mcnemar_vs_full_all')):>20}")
+    lines.append("  alpha std: median over objects of the std of alpha_o at the end of the stabilization (rad); "
+                 "McNemar: All features against full")
+    lines += ["", "2. Sensor noise (stabilized)"]
+    for sweep, sw in data["noise"].items():
+        lines.append(f"  {sweep} noise ({sw['path']}, default {sw['default']:g} {sw['unit']})")
+        lines.append(f"{'  level':24}{'ok %':>7}{'alpha std':>10}" + "".join(f"{n:>18}" for n in sets))
+        for r in sw["levels"]:
+            lines.append(f"  {r['level']:<8g}{sw['unit']:14}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
+                         + "".join(f"{_pct(r['accuracy'].get(n)):>18}" for n in sets))
+    c = data["classifiers"]
+    lines += ["", f"3. Classifiers on the same folds (full, {c['n_objects']} objects, {c['n_trials']} trials; "
+              "fit time: mean per fold and feature set, wall clock, machine dependent)",
+              f"{'':22}" + "".join(f"{n:>18}" for n in csets) + f"{'fit s':>13}"]
+    for name, per_set in c["results"].items():
+        lines.append(f"{name:22}" + "".join(f"{_pct(per_set[n]):>18}" for n in csets)
+                     + f"{np.mean([per_set[n]['fit_time_s'] for n in csets]):13.3f}")
+    pl = data["placement"]
+    lines += ["", f"4. Placement generalisation (stabilized; narrow: every operator range x "
+              f"{s['narrow_factor']:g}, e.g. +-{1000 * pl['narrow_operator']['lateral_range_m']:.0f} mm; wide: the "
+              f"default +-{1000 * pl['wide_operator']['lateral_range_m']:.0f} mm)",
+              f"{'':24}" + "".join(f"{n:>18}" for n in sets)]
+    for name in ("narrow_cv", "wide_cv", "narrow_to_wide"):
+        row = pl.get(name) or {}
+        lines.append(f"{name:24}" + "".join(f"{_pct(row.get(n)):>18}" for n in sets))
+    for w in data["warnings"]:
+        lines.append(f"warning: {w}")
+    lines.append("")
+    lines.append("collection wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in data["collection_wall_s"].items())
+                 + f"; total {data['total_wall_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def write_ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> list[Path]:
+    """One figure per ablation: `ablation_layers.png`, `ablation_noise.png`, `ablation_classifiers.png`,
+    `ablation_placement.png`."""
+    from matplotlib.figure import Figure
+
+    from workbench.learning.plots import _save
+
+    out = Path(out_dir)
+    written = []
+
+    def bars(title: str, groups: Mapping[str, Mapping[str, Any]], sets: Sequence[str], path: Path) -> Path:
+        fig = Figure(figsize=(7.5, 3.8))
+        ax = fig.add_subplot()
+        names = list(groups)
+        x = np.arange(len(names))
+        width = 0.8 / len(sets)
+        for k, fs in enumerate(sets):
+            means = [100 * (groups[n].get(fs) or {}).get("mean", np.nan) for n in names]
+            stds = [100 * ((groups[n].get(fs) or {}).get("std") or 0.0) for n in names]
+            ax.bar(x + (k - (len(sets) - 1) / 2) * width, means, width, yerr=stds, capsize=2, label=fs)
+        ax.set_xticks(x, names, rotation=20, ha="right", fontsize=8)
+        ax.set_ylabel("accuracy (%)")
+        ax.set_ylim(0, 105)
+        ax.set_title(title, fontsize=9)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        return _save(fig, path)
+
+    n_obj = data["classifiers"]["n_objects"]
+    written.append(bars(f"Layers of the stabilizer (kernel RLS, 4-fold CV, {n_obj} objects)",
+                        {n: r["accuracy"] for n, r in data["layers"].items()}, data["settings"]["feature_sets"],
+                        out / "ablation_layers.png"))
+    if data["noise"]:
+        fig = Figure(figsize=(4.0 * len(data["noise"]), 3.6))
+        for k, (sweep, sw) in enumerate(data["noise"].items()):
+            ax = fig.add_subplot(1, len(data["noise"]), k + 1)
+            levels = [r["level"] for r in sw["levels"]]
+            for fs in data["settings"]["feature_sets"]:
+                ax.plot(levels, [100 * (r["accuracy"].get(fs) or {}).get("mean", np.nan) for r in sw["levels"]],
+                        "o-", label=fs)
+            ax.set_xlabel(f"{sweep} noise std ({sw['unit']})")
+            ax.set_ylabel("accuracy (%)")
+            ax.set_ylim(0, 105)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.suptitle("Recognition against sensor noise (stabilized, kernel RLS)", fontsize=9)
+        fig.tight_layout()
+        written.append(_save(fig, out / "ablation_noise.png"))
+    written.append(bars(f"Classifiers on the same folds ({n_obj} objects)", data["classifiers"]["results"],
+                        data["settings"]["classifier_sets"], out / "ablation_classifiers.png"))
+    pl = data["placement"]
+    groups = {n: pl.get(n) or {} for n in ("narrow_cv", "wide_cv", "narrow_to_wide")}
+    written.append(bars("Placement: narrow and wide operator spreads", groups, data["settings"]["feature_sets"],
+                        out / "ablation_placement.png"))
+    return written

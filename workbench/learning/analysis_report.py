@@ -1,0 +1,150 @@
+"""The mechanism analysis' report (`workbench analyze`'s output): its text and its plots, from `analyze(...)`'s data.
+
+`workbench.learning.analysis.analyze` measures and its command writes what this module lays out.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from workbench.objects.spec import SOFTNESS_ORDER
+from workbench.protocol.results import CONDITIONS
+
+SPREAD_PLOT = "spread_ratios.png"
+SQUEEZE_PLOT = "squeeze_by_softness.png"
+TAXEL_PLOT = "taxel_statistics.png"
+
+
+def _f(value: Any, fmt: str) -> str:
+    return "-" if value is None or (isinstance(value, float) and not np.isfinite(value)) else format(value, fmt)
+
+
+def format_analysis(data: Mapping[str, Any]) -> str:
+    """The report of `analyze(...)` as text: one section per measurement, headline figures first."""
+    lines = [f"Mechanism analysis of {data['n_trials']} trials, {data['n_objects']} objects "
+             "(`workbench analyze`)", ""]
+    sp = data["spread"]
+    summ = sp["summary"]
+    lines.append("Spread across trials, stabilized / benchmark std on the trial indices ok in both conditions")
+    for key, label in (("alpha", "alpha_o at end of stabilize"), ("theta_init_total", "Theta_grasp_init (total)")):
+        s = summ[key]
+        lines.append(f"  {label:30} ratio < 1 for {s['n_below_1']}"
+                     f" of {s['n_objects']} objects, median ratio {_f(s['median_ratio'], '.2f')}")
+    chans = [k.removeprefix("theta_init_") for k in summ if k.startswith("theta_init_") and k != "theta_init_total"]
+    lines.append("  per channel (median ratio, objects below 1): " + ", ".join(
+        f"{c} {_f(summ['theta_init_' + c]['median_ratio'], '.2f')} ({summ['theta_init_' + c]['n_below_1']})"
+        for c in chans))
+    lines.append(f"  {'object':18}{'paired':>7}{'alpha std stab':>16}{'bench':>8}{'ratio':>7}"
+                 f"{'Th_init std stab':>18}{'bench':>8}{'ratio':>7}")
+    for obj, o in sp["objects"].items():
+        lines.append(f"  {obj:18}{o['n_paired']:>7}{_f(o['alpha_std_rad']['stabilized'], '.4f'):>16}"
+                     f"{_f(o['alpha_std_rad']['benchmark'], '.4f'):>8}{_f(o['alpha_ratio'], '.2f'):>7}"
+                     f"{_f(o['theta_init_total_std_deg']['stabilized'], '.2f'):>18}"
+                     f"{_f(o['theta_init_total_std_deg']['benchmark'], '.2f'):>8}"
+                     f"{_f(o['theta_init_total_ratio'], '.2f'):>7}")
+    if sp["left_out"]:
+        lines.append("  left out (fewer paired ok trials than needed): "
+                     + ", ".join(f"{o} ({k})" for o, k in sp["left_out"].items()))
+    lines += ["", "Squeeze deflection, Theta_grasp_fin - Theta_grasp_init (deg), mean over each class's objects"]
+    for condition, sq in data["squeeze"].items():
+        for cls, c in sq["classes"].items():
+            lines.append(f"  {condition:11} {cls:10} ({c['n_objects']:>2} objects): thumb_1 "
+                         f"{_f(c['thumb_1_deg'], '.2f')}, middle_1 {_f(c['middle_1_deg'], '.2f')}, "
+                         f"pinch (sum) {_f(c['pinch_deg'], '.2f')}")
+    lines += ["", "Taxels after the squeeze, per fingertip (mean of thumb and middle; "
+              f"active: > {data['settings']['active_threshold_counts']:g} counts; centroid: distance from the "
+              "distal joint)"]
+    for condition, tx in data["taxels"].items():
+        r = tx["range"]
+        lines.append(f"  {condition}: total {_f(r['total_counts'][0], '.0f')}-{_f(r['total_counts'][1], '.0f')} "
+                     f"counts, active {_f(r['active_taxels'][0], '.1f')}-{_f(r['active_taxels'][1], '.1f')}, "
+                     f"centroid {_f(r['centroid_mm'][0], '.1f')}-{_f(r['centroid_mm'][1], '.1f')} mm over objects")
+    lines.append(f"  {'stabilized':18}{'total':>8}{'active':>8}{'centroid mm':>13}"
+                 f"{'thumb tot':>11}{'middle tot':>11}")
+    for obj, o in data["taxels"].get("stabilized", {}).get("objects", {}).items():
+        m = o["fingertip_mean"]
+        lines.append(f"  {obj:18}{_f(m['total_counts'], '.0f'):>8}{_f(m['active_taxels'], '.1f'):>8}"
+                     f"{_f(m['centroid_mm'], '.1f'):>13}{_f(o['thumb']['total_counts'], '.0f'):>11}"
+                     f"{_f(o['middle']['total_counts'], '.0f'):>11}")
+    oc = data["outcomes"]
+    lines += ["", "Outcomes"]
+    for condition, c in oc["per_condition"].items():
+        lines.append(f"  {condition}: {c['n_ok']} of {c['n']} ok ({100 * c['ok_rate']:.1f} %); "
+                     + ", ".join(f"{s} {k}" for s, k in sorted(c["statuses"].items())))
+    lines.append(f"  objects ok in >= 95 % of trials in every condition: {oc['n_objects_ok_95_both']}")
+    for obj, by in oc["objects"].items():
+        cells = []
+        for condition, e in by.items():
+            why = ", ".join(f"{s} {k}" for s, k in e["failures"].items())
+            where = ", ".join(f"{p} {k}" for p, k in e.get("phases", {}).items())
+            cells.append(f"{condition} {100 * e['ok_rate']:.0f} %" + (f" ({why}; in {where})" if why else ""))
+        lines.append(f"  {obj:18}" + "; ".join(cells))
+    wr = data["wrap_rank"]
+    lines += ["", f"Theta_wrap effective rank (stabilized ok trials, {wr['n_trials']}): {wr['effective_rank']} of 9 "
+              f"singular values carry >= {100 * wr['threshold']:g} % of the variance; shares "
+              + ", ".join(f"{100 * v:.1f}" for v in wr["variance_fractions"]) + " %"]
+    return "\n".join(lines)
+
+
+def write_analysis_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> list[Path]:
+    """Spread ratios per object, squeeze deflection by softness class, taxel statistics per object.
+
+    Returns:
+        The written PNG paths.
+    """
+    from matplotlib.figure import Figure
+
+    from workbench.learning.plots import COLOURS, _save
+
+    out = Path(out_dir)
+    written = []
+    objs = list(data["spread"]["objects"])
+    if objs:
+        fig = Figure(figsize=(8.0, 4.0))
+        ax = fig.add_subplot()
+        x = np.arange(len(objs))
+        for k, (key, label) in enumerate((("alpha_ratio", r"$\alpha_o$"),
+                                          ("theta_init_total_ratio", r"$\Theta_{grasp}^{init}$"))):
+            vals = [data["spread"]["objects"][o][key] for o in objs]
+            ax.bar(x + (k - 0.5) * 0.4, [np.nan if v is None else v for v in vals], 0.4, label=label)
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_xticks(x, objs, rotation=60, ha="right", fontsize=7)
+        ax.set_ylabel("std stabilized / std benchmark")
+        ax.set_title("Spread across trials on the same placements (below 1: the model narrows it)", fontsize=9)
+        ax.legend()
+        fig.tight_layout()
+        written.append(_save(fig, out / SPREAD_PLOT))
+    fig = Figure(figsize=(5.0, 3.5))
+    ax = fig.add_subplot()
+    for k, condition in enumerate(CONDITIONS):
+        classes = data["squeeze"].get(condition, {}).get("classes", {})
+        names = [c for c in SOFTNESS_ORDER if c in classes]
+        ax.bar(np.array([SOFTNESS_ORDER.index(c) for c in names]) + (k - 0.5) * 0.4,
+               [classes[c]["pinch_deg"] for c in names], 0.4, color=COLOURS.get(condition), label=condition)
+    ax.set_xticks(range(len(SOFTNESS_ORDER)), SOFTNESS_ORDER)
+    ax.set_ylabel("thumb + middle proximal deflection (deg)")
+    ax.set_title("Squeeze deflection by softness class", fontsize=9)
+    ax.legend()
+    fig.tight_layout()
+    written.append(_save(fig, out / SQUEEZE_PLOT))
+    stab = data["taxels"].get("stabilized", {}).get("objects", {})
+    if stab:
+        fig = Figure(figsize=(8.0, 6.0))
+        names = list(stab)
+        x = np.arange(len(names))
+        for k, (key, label) in enumerate((("total_counts", "total response (counts)"),
+                                          ("active_taxels", "active taxels"), ("centroid_mm", "centroid (mm)"))):
+            ax = fig.add_subplot(3, 1, k + 1)
+            ax.bar(x, [stab[o]["fingertip_mean"][key] for o in names], color=COLOURS["stabilized"])
+            ax.set_ylabel(label, fontsize=8)
+            ax.set_xticks(x, names if k == 2 else [""] * len(names), rotation=60, ha="right", fontsize=7)
+        fig.suptitle("Taxels after the squeeze, stabilized, mean of thumb and middle fingertips", fontsize=9)
+        fig.tight_layout()
+        written.append(_save(fig, out / TAXEL_PLOT))
+    return written

@@ -1,0 +1,34 @@
+"""The object layer: what a catalog entry is, the catalog, objects as PyBullet bodies, objects from meshes, and the
+signed distance of their shapes. It imports only `workbench.core`.
+
+The names below are this package's public API; the other names of the former module `workbench.objects` (now
+`workbench.objects.catalog`) still resolve here for one release, with a `DeprecationWarning`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import warnings
+from typing import Any
+
+#: public name -> the module that defines it
+_PUBLIC = {
+    "ObjectSpec": "spec", "load_catalog": "catalog", "open_catalog": "catalog", "Catalog": "catalog",
+    "add_mesh_object": "catalog",
+}
+_SUBMODULES = {"body", "catalog", "mesh", "sdf", "spec"}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _PUBLIC:
+        return getattr(importlib.import_module(f"{__name__}.{_PUBLIC[name]}"), name)
+    if name in _SUBMODULES or name.startswith("__"):
+        raise AttributeError(name)
+    catalog = importlib.import_module(f"{__name__}.catalog")
+    if hasattr(catalog, name):
+        warnings.warn(f"workbench.objects.{name} is deprecated; import it from workbench.objects.catalog",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(catalog, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,676 @@
+"""One exploratory trial, end to end (paper, Section IV-B): open, place, approach, stabilize, squeeze, wrap.
+
+    result = run_trial("tennis_ball", "stabilized", seed=3)
+
+Conditions: "stabilized" runs the full stabilizer (the stable-grasp model sets alpha_o^r and Theta_np from d);
+"benchmark" is the paper's: the model is off, alpha_o^r is the object position when both fingers first touch and
+Theta_np stays at the configuration of that moment. Low- and high-level controllers run in both.
+
+The controllers run at `control_period_s` (20 ms, as on the robot); the physics steps at 2 ms in between.
+Every random draw (the operator's placement, sensor noise) comes from streams spawned from `seed`.
+
+The robot decides only on its sensors: fingertip force estimates and taxel centroids, encoders, its motors' own
+angles. Ground truth (object pose and speed, solver contact forces) sets only status labels and recordings;
+docs/method.md lists each place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+
+from workbench.protocol.controllers import ForceController, GripController, min_jerk
+from workbench.sim.env import PINCH_FINGERS, HandEnv, PhysicsDiverged
+from workbench.core.errors import ConfigError
+from workbench.protocol.features import ENCODER_CHANNELS, GRASP_CHANNELS, THETA_GRASP_FIN, THETA_GRASP_INIT, THETA_WRAP, \
+    TAU, WRAP_CHANNELS
+from workbench.sim.hand import COUPLING, MOTORS
+from workbench.objects.catalog import add_catalog_argument
+from workbench.protocol.results import CONDITIONS, TrialResult
+from workbench.protocol.stable_grasp import OUTPUT_MOTORS, StableGraspModel
+from workbench.protocol.config import ProtocolConfig, TrialConfig
+
+#: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
+PROTOCOL_VERSION = 8
+
+WRAP_FINGERS = ("index", "ring", "little")
+# the wrap's tendon-coupled joints -> their coupling ratio (joint angle per motor angle)
+RATIO = {j: r for m in ("index_distal", "ring_little") for j, r in COUPLING[m]}
+# distal joint to the middle of the taxel span (10.3-20.9 mm, urdf/README.md): where a wrap press is sized
+WRAP_PRESS_LEVER_M = 0.0156
+#: A fingertip reading less than this (N) has lost contact (check_held).
+LOST_FORCE_N = 0.02
+
+
+def provenance(config: TrialConfig) -> dict:
+    """What determines a trial's result beyond its config: the protocol version and the stable-grasp model."""
+    import hashlib
+
+    from workbench.protocol.stable_grasp import DEFAULT_MODEL
+
+    path = DEFAULT_MODEL if config.stable_grasp_model is None else config.stable_grasp_model
+    try:
+        digest = hashlib.sha256(open(path, "rb").read()).hexdigest()[:16]
+    except OSError:
+        digest = "missing"
+    return {"protocol_version": PROTOCOL_VERSION, "stable_grasp_model_sha256": digest}
+
+
+class TrialFailed(Exception):
+    """Internal: ends a trial early with a status."""
+
+    def __init__(self, status: str, message: str):
+        super().__init__(message)
+        self.status = status
+
+
+class ScriptedProtocol:
+    """The paper's exploratory protocol as a scripted policy over a `HandEnv`: one method per phase.
+
+        env = HandEnv(config)
+        protocol = ScriptedProtocol(env, "stabilized", config=config)
+        protocol.run("tennis_ball", seed=3)     # raises TrialFailed with a status when the trial ends early
+        protocol.features                        # the 45 features of an ok trial
+
+    `run_trial` is the usual entry point; this class is for callers that go on with the held object (the
+    demonstrations, the bench) or watch it (`on_tick`).
+
+    Args:
+        env: the environment (reused across trials: each `run` resets it).
+        condition: "stabilized" or "benchmark".
+        config: the trial's settings (default: the env's).
+        record_series: keep one row per control tick in `rows`.
+        on_tick: called as on_tick(protocol, row) at every control tick (live viewers).
+        targets: (alpha_ref_rad, {motor: rad}) overriding both conditions' targets (demonstrations).
+        stop_after: end the protocol after this phase (e.g. "stabilize").
+
+    Attributes (after `run`): phase, phase_end (phase -> end time, s), features, extras, rows, placement,
+    alpha_target (rad), f_ref (finger -> N).
+    """
+
+    def __init__(self, env: HandEnv, condition: str, *, config: TrialConfig | None = None,
+                 record_series: bool = False, on_tick=None, targets=None, stop_after: str | None = None):
+        if condition not in CONDITIONS:
+            raise ConfigError(f"unknown condition {condition!r}; expected one of {', '.join(CONDITIONS)}")
+        config = config or env.config
+        self.env = env
+        self.condition = condition
+        self.cfg = config
+        self.pc = config.protocol
+        self.record = record_series
+        self.on_tick = on_tick
+        self.targets = targets
+        self.stop_after = stop_after
+        self.dt_ctrl = env.dt_ctrl_s
+        self.model = (StableGraspModel.load(config.stable_grasp_model)
+                      if condition == "stabilized" and targets is None else None)
+        self._start()
+
+    def _start(self) -> None:
+        config = self.cfg
+        self.rows: list[dict] = []
+        self.force_ctl = {f: ForceController(config.force) for f in PINCH_FINGERS}
+        self.grip_ctl = GripController(config.grip)
+        self.phase = "open"
+        self.phase_end: dict[str, float] = {}
+        self.features: dict[str, float] = {}
+        self.extras: dict[str, float] = {}
+        self.placement = None
+        # controller state shown in the series
+        self.f_ref = {f: 0.0 for f in PINCH_FINGERS}
+        self.alpha_ref = math.nan
+        self.grip_ref = 0.0
+        self.grasp_centre: np.ndarray | None = None
+
+    @property
+    def hand(self):
+        return self.env.hand
+
+    # -- sensing ---------------------------------------------------------------------------------------------
+    def sense(self) -> dict:
+        """Read the sensors (`HandEnv.observe`): taxels and force estimates, encoders (deg, `ENCODER_CHANNELS`
+        order), contact points, alpha_o and d, as a dict for the phases."""
+        # the controllers need thumb and middle, the wrap also index, ring and little; the others only for a
+        # recorded or watched trial, from their own noise streams
+        control = PINCH_FINGERS + (WRAP_FINGERS if self.phase == "wrap" else ())
+        obs = self.env.observe(control, watched=self.record or self.on_tick is not None)
+        return {"taxels": obs.taxels_counts, "force": obs.force_n, "enc": obs.encoders_deg,
+                "contact": dict(zip(PINCH_FINGERS, obs.contact_m)), "alpha": obs.object_position_rad,
+                "d": obs.pinch_width_m, "motors": dict(zip(MOTORS, obs.motor_positions_rad.tolist()))}
+
+    def command(self, motor: str, value: float) -> None:
+        """Latch one motor's command (duty cycle or angle, `HandEnv.command`)."""
+        self.env.command({motor: value})
+
+    # -- stepping --------------------------------------------------------------------------------------------
+    def tick(self, s: dict) -> None:
+        """Record the series row for this control tick, then advance one control period."""
+        if self.record or self.on_tick is not None:
+            row = self._row(s)
+            if self.record:
+                self.rows.append(row)
+            if self.on_tick is not None:
+                self.on_tick(self, row)
+        try:
+            self.env.step()
+        except PhysicsDiverged as exc:
+            raise TrialFailed("physics_error", str(exc)) from None
+
+    def _row(self, s: dict) -> dict:
+        info = self.env.info()
+        pos, orn = info["object_position_m"], info["object_orientation_xyzw"]
+        enc = s["enc"]
+        commands = self.hand.commands
+        row = {"t_s": self.env.time_s, "phase": self.phase,
+               "f_thumb_n": s["force"]["thumb"], "f_middle_n": s["force"]["middle"],
+               "f_thumb_ref_n": self.f_ref["thumb"], "f_middle_ref_n": self.f_ref["middle"],
+               "grip_n": (s["force"]["thumb"] + s["force"]["middle"]) / 2.0, "grip_ref_n": self.grip_ref,
+               "alpha_rad": s["alpha"], "alpha_ref_rad": self.alpha_ref, "d_m": s["d"],
+               "duty_thumb": float(commands[0]), "duty_middle": float(commands[2])}
+        row.update({f"enc_{c}_deg": float(v) for c, v in zip(ENCODER_CHANNELS, enc)})
+        mp = self.env.motor_positions()
+        row.update({f"motor_{m}_rad": float(v) for m, v in mp.items()})
+        for f, counts in s["taxels"].items():
+            row.update({f"taxel_{f}_{i:02d}": float(v) for i, v in enumerate(counts)})
+        row.update({"obj_x_m": pos[0], "obj_y_m": pos[1], "obj_z_m": pos[2],
+                    "obj_qx": orn[0], "obj_qy": orn[1], "obj_qz": orn[2], "obj_qw": orn[3]})
+        for f in PINCH_FINGERS:
+            row.update({f"contact_{f}_{k}_m": float(v) for k, v in zip("xyz", s["contact"][f])})
+        return row
+
+    def end_phase(self) -> None:
+        self.phase_end[self.phase] = self.env.time_s
+
+    def check_held(self, s: dict) -> None:
+        """The object left the hand ("dropped"): it moved more than `drop_distance_m` from where both fingertips
+        first touched it, or both fingertips read no force for 0.2 s. The message names the phase, the fingertip
+        that lost contact first and how far (and which way) the object moved. (The object's position is ground
+        truth: it labels the trial, the robot never acts on it.)"""
+        pos = self.env.object_position_m()
+        for f in PINCH_FINGERS:  # the start of each fingertip's current loss of contact
+            if s["force"][f] < LOST_FORCE_N:
+                self._lost_since.setdefault(f, (self.env.time_s, self.phase))
+            else:
+                self._lost_since.pop(f, None)
+        if self.grasp_centre is not None and np.linalg.norm(pos - self.grasp_centre) > self.pc.drop_distance_m:
+            raise TrialFailed("dropped", self.drop_message(pos, "the object left the hand"))
+        lost = [f for f in PINCH_FINGERS if s["force"][f] < LOST_FORCE_N]
+        if len(lost) == 2:
+            self._lost_ticks += 1
+            if self._lost_ticks * self.dt_ctrl >= 0.2:
+                raise TrialFailed("dropped", self.drop_message(pos, "both fingertips lost the object"))
+        else:
+            self._lost_ticks = 0
+
+    def drop_message(self, pos: np.ndarray, what: str) -> str:
+        """'<what> during <phase> at <t> s: <finger> fingertip lost contact first (<phase>, <t> s); object moved
+        <n> mm (<down> mm down) from where it was grasped'."""
+        t, phase = self.env.time_s, self.phase
+        if self._lost_since:
+            first = min(self._lost_since, key=lambda f: self._lost_since[f][0])
+            t_lost, phase_lost = self._lost_since[first]
+            who = f"{first} fingertip lost contact first ({phase_lost}, {t_lost:.2f} s)"
+        else:
+            who = "both fingertips still touching (the object slid between them)"
+        move = pos - self.grasp_centre if self.grasp_centre is not None else np.zeros(3)
+        return (f"{what} during {phase} at {t:.2f} s: {who}; object moved {np.linalg.norm(move) * 1000:.0f} mm "
+                f"({-move[2] * 1000:.0f} mm down) from where it was grasped")
+
+    def object_speed_m_s(self) -> float:
+        """Ground truth: the object's mean speed over the last 0.1 s (0 before enough ticks)."""
+        recent = self.env.recent_object_positions_m()
+        n = max(1, int(round(0.1 / self.dt_ctrl)))
+        if len(recent) <= n:
+            return 0.0
+        return float(np.linalg.norm(recent[-1] - recent[-1 - n]) / (n * self.dt_ctrl))
+
+    def check_still(self, what: str) -> None:
+        """The object must not drift when a feature is read: its mean speed over the last 0.1 s (contact
+        vibration of a light soft object averages out; slip does not)."""
+        speed = self.object_speed_m_s()
+        if speed > self.pc.unstable_speed_m_s:
+            raise TrialFailed("unstable", f"object moving at {speed:.3f} m/s when {what} was recorded "
+                                          f"(end of {self.phase}, {self.env.time_s:.2f} s)")
+
+    # -- control ---------------------------------------------------------------------------------------------
+    def pinch_control(self, s: dict, alpha_ref: float, grip: float) -> None:
+        if self.pc.pinch == "position":  # ablation: a position-controlled pinch, no force or alpha_o feedback
+            self._position_pinch(grip)
+            self.alpha_ref, self.grip_ref = alpha_ref, grip
+            return
+        if self.pc.high_level:
+            f_th, f_mid = self.grip_ctl.step(alpha_ref, s["alpha"], grip, self.dt_ctrl)
+        else:  # ablation: fixed set-points
+            f_th = f_mid = grip
+        self.f_ref = {"thumb": f_th, "middle": f_mid}
+        self.alpha_ref, self.grip_ref = alpha_ref, grip
+        for f in PINCH_FINGERS:
+            self.command(f"{f}_proximal", self.force_ctl[f].step(self.f_ref[f], s["force"][f], self.dt_ctrl))
+
+    def _position_pinch(self, grip: float) -> None:
+        """Each proximal motor servoed to its angle at the first pinch command plus the closure that would press
+        a rigid object with the grip strength (`PositionPinchConfig`)."""
+        q = self.env.motor_positions()
+        if not hasattr(self, "_pinch_q0"):
+            cfg = self.cfg.position_pinch
+            self._pinch_q0 = {f: q[f"{f}_proximal"] for f in PINCH_FINGERS}
+            self._pinch_pid = {f: cfg.controller() for f in PINCH_FINGERS}
+        closure = self.cfg.position_pinch.closure_rad(grip, self.cfg.world.hand.motor)
+        self.f_ref = {f: grip for f in PINCH_FINGERS}
+        for f in PINCH_FINGERS:
+            duty = self._pinch_pid[f].step(self._pinch_q0[f] + closure, q[f"{f}_proximal"], self.dt_ctrl)
+            self.command(f"{f}_proximal", duty)
+
+    @staticmethod
+    def encoders(s: dict, channels) -> np.ndarray:
+        """The named channels of the encoder reading of `s` (from `sense()`), degrees."""
+        enc = dict(zip(ENCODER_CHANNELS, s["enc"]))
+        return np.array([enc[c] for c in channels])
+
+    # -- phases ----------------------------------------------------------------------------------------------
+    def run(self, object_key: str, seed: int) -> None:
+        """Reset the env with this object and seed, then run the phases (`stop_after` ends early).
+
+        Raises:
+            TrialFailed: the trial ended early; its status says why (the phase's state is kept).
+        """
+        self._start()
+        self._lost_ticks = 0
+        self._lost_since: dict[str, tuple[float, str]] = {}  # finger -> (time, phase) its contact was lost
+        self.present(object_key, seed)
+        self.approach()
+        self.stabilize()
+        if self.stop_after == "stabilize":
+            return
+        self.squeeze()
+        self.wrap()
+
+    def present(self, object_key: str, seed: int) -> None:
+        """Phases 1 and 2, open and place: the env's reset (the hand opens, the operator presents the object)."""
+        _, info = self.env.reset(object_key=object_key, seed=seed, observe=False)
+        self.extras["presentation_move_m"] = info["presentation_move_m"]
+        self.extras["presentation_antipodal"] = float(info["presentation_antipodal"])
+        self.placement = info["placement"]
+        self.phase_end["open"] = info["opened_s"]
+        self.phase = "place"
+        self.end_phase()
+
+    def approach(self) -> None:
+        """Phase 3: close thumb and middle until both touch; a finger that touched holds a light force. Then the
+        targets of the stabilization are set (condition, stable-grasp model)."""
+        pc, hand, w = self.pc, self.hand, self.env
+        self.phase = "approach"
+        touched = {f: False for f in PINCH_FINGERS}
+        t0 = w.time_s
+        while True:
+            s = self.sense()
+            for f in PINCH_FINGERS:
+                if not touched[f] and s["force"][f] > pc.contact_threshold_n:
+                    touched[f] = True
+                    self.force_ctl[f].reset(pc.approach_duty)
+                if touched[f]:
+                    self.f_ref[f] = pc.touch_force_n
+                    self.command(f"{f}_proximal", self.force_ctl[f].step(pc.touch_force_n, s["force"][f],
+                                                                              self.dt_ctrl))
+                else:
+                    self.f_ref[f] = 0.0
+                    self.command(f"{f}_proximal", pc.approach_duty)
+            if all(touched.values()):
+                break
+            if w.time_s - t0 > pc.approach_timeout_s:
+                missing = [f for f in PINCH_FINGERS if not touched[f]]
+                gaps = ", ".join(f"{f} {1000 * self.env.gap_m(f):.0f} mm from it" for f in missing)
+                raise TrialFailed("no_contact", f"{' and '.join(missing)} found no contact in "
+                                                f"{pc.approach_timeout_s:.1f} s of approach ({gaps})")
+            self.tick(s)
+        self.end_phase()
+        # contact: the operator lets go once the grip closes (release_after_s into stabilize)
+        self.grasp_centre = w.object_position_m()
+        alpha_contact, d_contact = s["alpha"], s["d"]
+        motors = self.env.motor_positions()
+        theta_np_contact = {m: motors[m] for m in OUTPUT_MOTORS}
+        self.extras.update({"alpha_contact_rad": alpha_contact, "d_contact_m": d_contact})
+        if self.targets is not None:
+            alpha_target, theta_target = self.targets
+        elif self.model is not None:
+            pred = self.model.predict(d_contact)
+            alpha_target, theta_target = pred.alpha_ref_rad, pred.theta_np_rad
+        elif self.pc.benchmark_theta_np == "model_mean":  # ablation: the benchmark with the model's mean Theta_np
+            alpha_target = alpha_contact
+            theta_target = StableGraspModel.load(self.cfg.stable_grasp_model).output_mean().theta_np_rad
+        else:
+            alpha_target, theta_target = alpha_contact, theta_np_contact
+        for f in PINCH_FINGERS:
+            self.force_ctl[f].reset(hand.commands[0 if f == "thumb" else 2])
+        self.grip_ctl.reset()
+        self._contact = (alpha_contact, theta_np_contact)
+        self.alpha_target, self.theta_target = alpha_target, theta_target
+
+    def stabilize(self) -> None:
+        """Phase 4: the grip rises to the stabilization grip; the operator lets go; then the references move from
+        their contact values to the targets (minimum jerk). Reads Theta_grasp_init."""
+        pc, w = self.pc, self.env
+        alpha_contact, theta_np_contact = self._contact
+        alpha_target, theta_target = self.alpha_target, self.theta_target
+        self.phase = "stabilize"
+        t0 = w.time_s
+        while w.time_s - t0 < pc.stabilize_s - 1e-9:
+            # the references move once the operator has let go: moved against the operator's hold, the
+            # fingertips slide over the held object instead of carrying it
+            a = min_jerk(w.time_s - t0 - pc.release_after_s, pc.reference_move_s)
+            for m in OUTPUT_MOTORS:
+                self.command(m, theta_np_contact[m] + a * (theta_target[m] - theta_np_contact[m]))
+            s = self.sense()
+            self.check_held(s)
+            alpha_ref = alpha_contact + a * (alpha_target - alpha_contact)
+            grip = pc.touch_force_n + min_jerk(w.time_s - t0, pc.grip_ramp_s) * (pc.grip_init_n - pc.touch_force_n)
+            self.pinch_control(s, alpha_ref, grip)
+            if w.time_s - t0 >= pc.release_after_s:
+                w.release()
+            self.tick(s)
+        s = self.sense()
+        self.check_held(s)
+        w.release()
+        self.check_still("Theta_grasp_init")
+        self.features.update(zip(THETA_GRASP_INIT, self.encoders(s, GRASP_CHANNELS)))
+        self.extras.update({"alpha_stabilized_rad": s["alpha"], "d_stabilized_m": s["d"],
+                            "alpha_target_rad": alpha_target})
+        self.extras.update({f"{m}_target_rad": float(v) for m, v in theta_target.items()})
+        self.end_phase()
+
+    def squeeze(self) -> None:
+        """Phase 5: the grip rises to the squeeze value and is held for the paper's wait, then for the iCub
+        code's tactile collection window, over which tau is averaged (`ProtocolConfig.tau_window_s`). Reads tau
+        and Theta_grasp_fin."""
+        pc, w, alpha_target = self.pc, self.env, self.alpha_target
+        self.phase = "squeeze"
+        t0 = w.time_s
+        window_start = pc.squeeze_ramp_s + pc.squeeze_wait_s
+        tau_sum, tau_reads = np.zeros(len(TAU)), 0
+        while True:
+            s = self.sense()
+            self.check_held(s)
+            if w.time_s - t0 >= window_start - 1e-9:  # the reads of the window, the last one included
+                tau_sum += np.concatenate([s["taxels"]["thumb"], s["taxels"]["middle"]])
+                tau_reads += 1
+            if w.time_s - t0 >= window_start + pc.tau_window_s - 1e-9:
+                break
+            grip = pc.grip_init_n + min_jerk(w.time_s - t0, pc.squeeze_ramp_s) * (pc.grip_squeeze_n - pc.grip_init_n)
+            self.pinch_control(s, alpha_target, grip)
+            self.tick(s)
+        self.check_still("tau")
+        self.features.update(zip(TAU, tau_sum / tau_reads))
+        self.features.update(zip(THETA_GRASP_FIN, self.encoders(s, GRASP_CHANNELS)))
+        self.extras.update({"alpha_squeezed_rad": s["alpha"], "d_squeezed_m": s["d"],
+                            "f_thumb_squeezed_n": s["force"]["thumb"], "f_middle_squeezed_n": s["force"]["middle"]})
+        self.end_phase()
+
+    def wrap(self) -> None:
+        """Phase 6: the wrap, in the iCub controller's two stages (WrapStop): proximal closure, then distal
+        closure. Reads Theta_wrap."""
+        pc, hand, w, alpha_target = self.pc, self.hand, self.env, self.alpha_target
+        self.phase = "wrap"
+        t0 = w.time_s
+        stop = WrapStop(pc, self.dt_ctrl)
+        motors = self.env.motor_positions()
+        ring_little, index_distal = motors["ring_little"], motors["index_distal"]
+        ch = {c: i for i, c in enumerate(ENCODER_CHANNELS)}
+        tendon = hand.config.tendon
+        step = pc.wrap_speed_rad_s * self.dt_ctrl
+
+        def reading(enc, joints):  # the motor angle the most closed of these joints reads, through its ratio
+            return max(math.radians(enc[ch[j]]) / RATIO[j] for j in joints)
+
+        def advance(target, joints, enc):  # one step closed, leading what the encoders read by at most the press
+            cap = reading(enc, joints) + wrap_press_rad(pc, tendon, RATIO[joints[0]])
+            return max(target, min(target + step, cap))
+
+        index_pair, fingers = ("index_2", "index_3"), {f: tuple(f"{f}_{k}" for k in (1, 2, 3)) for f in WRAP_FINGERS}
+        # the ring+little motor presses with at most the torque of the iCub code's enclosure voltage
+        w.limit_torque("ring_little", pc.wrap_ring_little_duty * hand.config.motor.stall_torque_n_m)
+        for stage, t_end in (("proximal", pc.wrap_s - pc.wrap_distal_s), ("distal", pc.wrap_s)):
+            if stage == "distal":
+                stop.start_distal()
+            while w.time_s - t0 < t_end - 1e-9 and any(stop.closing.values()):
+                s = self.sense()
+                self.check_held(s)
+                self.pinch_control(s, alpha_target, pc.grip_squeeze_n)
+                enc = s["enc"]
+                stalled = stop.update(enc, s["force"])
+                # index: the proximal motor pushes while the finger closes (in stage 2 too: a light duty alone
+                # lets the curling distal pair's reaction roll the finger open), a light touch once it stopped
+                closing = stop.closing["index"]
+                self.command("index_proximal", pc.wrap_duty if closing else pc.wrap_duty / 3.0)
+                if closing and stage == "proximal":
+                    index_distal += step  # the distal pair follows the proximal closure, as before the stages
+                elif closing:
+                    index_distal = advance(index_distal, index_pair, enc)
+                elif "index" in stalled:
+                    # set back to where the encoders say the distal pair stands, plus the bounded press
+                    index_distal = reading(enc, index_pair) + wrap_press_rad(pc, tendon, 0.5)
+                self.command("index_distal", index_distal)
+                # ring+little: one motor through elastic tendons; it goes on while either finger closes (stage 2:
+                # leading each closing finger's most closed joint by at most the press)
+                open_fingers = [f for f in ("ring", "little") if stop.closing[f]]
+                if open_fingers and stage == "proximal":
+                    ring_little += step
+                elif open_fingers:
+                    ring_little = min(advance(ring_little, fingers[f], enc) for f in open_fingers)
+                elif stalled & {"ring", "little"} and stage == "distal":
+                    ring_little = reading(enc, fingers["ring"] + fingers["little"]) + wrap_press_rad(pc, tendon, 1 / 3)
+                self.command("ring_little", ring_little)
+                self.tick(s)
+        s = self.sense()
+        self.check_held(s)
+        self.features.update(zip(THETA_WRAP, self.encoders(s, WRAP_CHANNELS)))
+        self.extras.update({f"wrap_touch_{f}": float(stop.touched[f]) for f in WRAP_FINGERS})
+        self.extras.update({f"wrap_stall_{f}": float(stop.reason[f] == "stall") for f in WRAP_FINGERS})
+        self.extras["wrap_time_s"] = float(w.time_s - t0)
+        # ground truth, for the recording only: did the finger's links end up touching the object?
+        contact_force = w.info()["contact_force_n"]
+        self.extras.update({f"wrap_contact_{f}": float(contact_force[f] > 0.0) for f in WRAP_FINGERS})
+        self.end_phase()
+
+
+def wrap_press_rad(config: ProtocolConfig, tendon, ratio: float) -> float:
+    """The motor angle above the encoders' reading that a stalled finger's motor is set back to (rad): the lag
+    that makes the distal tendon press the fingertip with `wrap_press_n` at the pad's centre,
+    press = F * lever / (k * ratio), with lever the distal joint to the middle of the taxel span (15.6 mm:
+    taxels 10.3-20.9 mm from the joint axis, urdf/README.md) and ratio the coupling (1/2 index, 1/3 ring+little).
+    """
+    return config.wrap_press_n * WRAP_PRESS_LEVER_M / (tendon.stiffness_n_m_per_rad * ratio)
+
+
+class WrapStop:
+    """The wrap's stop rule, in the iCub controller's two stages, on the robot's own sensors only.
+
+    Stage 1, proximal closure: a closing finger stops when its fingertip's force estimate exceeds the contact
+    threshold (it touched) or when its three encoders stall (a phalanx is blocked, or it reached its range).
+    Stage 2, distal closure (`start_distal`): the fingers that stopped on a touch close again and stop only on a
+    stall, so that each phalanx wraps as far as the object lets it; taxels no longer stop them. The index's
+    stall is then judged on its distal pair (index_2, index_3), the joints its distal motor drives.
+    A stall: none of the judged channels moved faster than `stall_speed_deg_s` over the last `stall_ticks`
+    ticks; not judged in a stage's first `stall_ticks` ticks, while the fingers start moving.
+
+    Attributes:
+        stage: "proximal" or "distal".
+        closing: finger -> still closing.
+        reason: finger -> "taxels", "stall", or "" while closing.
+        touched: finger -> its fingertip touched in stage 1.
+    """
+
+    def __init__(self, config: ProtocolConfig, dt_ctrl_s: float):
+        self.config = config
+        self.dt = dt_ctrl_s
+        self.stage = "proximal"
+        self.closing = {f: True for f in WRAP_FINGERS}
+        self.reason = {f: "" for f in WRAP_FINGERS}
+        self.touched = {f: False for f in WRAP_FINGERS}
+        self._channels = {f: [ENCODER_CHANNELS.index(f"{f}_{k}") for k in (1, 2, 3)] for f in WRAP_FINGERS}
+        self._history: list[np.ndarray] = []
+
+    def start_distal(self) -> None:
+        """Enter stage 2: fingers stopped on a touch (or still closing) close on until they stall."""
+        self.stage = "distal"
+        self._history = []
+        self._channels["index"] = [ENCODER_CHANNELS.index(f"index_{k}") for k in (2, 3)]
+        for f in WRAP_FINGERS:
+            if self.reason[f] != "stall":
+                self.closing[f], self.reason[f] = True, ""
+
+    def update(self, enc_deg: np.ndarray, force_n: dict[str, float]) -> set[str]:
+        """One control tick: the encoder reading (deg, shape (15,)) and the fingertip force estimates (N).
+        Returns the fingers that stalled at this tick."""
+        pc, n = self.config, self.config.stall_ticks
+        self._history.append(np.asarray(enc_deg, dtype=float))
+        if len(self._history) > n + 1:
+            del self._history[0]
+        stalled = set()
+        for f in WRAP_FINGERS:
+            if not self.closing[f]:
+                continue
+            if self.stage == "proximal" and force_n[f] > pc.contact_threshold_n:
+                self.closing[f], self.reason[f], self.touched[f] = False, "taxels", True
+            elif len(self._history) > n:
+                ch = self._channels[f]
+                speed = np.abs(self._history[-1][ch] - self._history[0][ch]).max() / (n * self.dt)
+                if speed < pc.stall_speed_deg_s:
+                    self.closing[f], self.reason[f] = False, "stall"
+                    stalled.add(f)
+        return stalled
+
+
+_THREAD = threading.local()
+
+
+def _thread_env(config: TrialConfig) -> HandEnv:
+    """This thread's reusable headless HandEnv for `config` (the previous one is closed when the config
+    changes)."""
+    env = getattr(_THREAD, "env", None)
+    if env is not None and env.config != config:
+        env.close()
+        env = None
+    if env is None or env.world.client < 0:
+        env = _THREAD.env = HandEnv(config)
+    return env
+
+
+def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig | None = None,
+              record_series: bool = False, gui: bool = False, on_tick=None, env: HandEnv | None = None) -> TrialResult:
+    """Run one trial and return its result.
+
+    A physics failure or a lost object never raises: the result's status says what happened. Bad arguments
+    (unknown object or condition, invalid settings) raise `WorkbenchError`s.
+
+    Args:
+        object_key: catalog key of the object.
+        condition: "stabilized" or "benchmark".
+        seed: seeds every random draw of the trial.
+        config: the trial's settings (defaults: `TrialConfig()`, or the env's).
+        record_series: keep the time series (one row per control tick) in `result.series`.
+        gui: open PyBullet's own GUI window (needs a display).
+        on_tick: called as on_tick(protocol, row) at every control tick (for live viewers): the running
+            `ScriptedProtocol` (its `env`, `phase`, `phase_end`, `features`) and the series row (a dict).
+        env: run in this environment (reset for the trial, left open: one client reused across trials gives
+            bit-identical results, tests/test_env.py); None: a new one, closed at the end. Its config must be
+            `config`.
+    """
+    wall0 = time.perf_counter()
+    own = env is None and gui
+    if env is None:
+        # one client and hand per thread, reused across trials (a reset rebuilds the scene as a fresh client has
+        # it: the same results, bit for bit, tests/test_env.py), so a worker process does not start a client and
+        # load the hand for every trial
+        env = HandEnv(config or TrialConfig(), gui=True) if gui else _thread_env(config or TrialConfig())
+    elif config is not None and config != env.config:
+        raise ConfigError("run_trial: the env was built with another config than the trial's; build a HandEnv "
+                          "with this config")
+    try:
+        trial = ScriptedProtocol(env, condition, record_series=record_series, on_tick=on_tick)
+        status, message = "ok", ""
+        try:
+            trial.run(object_key, seed)
+        except TrialFailed as exc:
+            status, message = exc.status, str(exc)
+            trial.end_phase()
+        sim_time, step_time = env.time_s, env.world.step_wall_s
+    finally:
+        if own:
+            env.close()
+    placement = trial.placement
+    return TrialResult(
+        object_key=object_key, condition=condition, seed=int(seed), status=status, message=message,
+        features=dict(trial.features) if status == "ok" else {},
+        placement=placement.as_dict() if placement is not None else {},
+        phase_end_s=dict(trial.phase_end), wall_time_s=time.perf_counter() - wall0, sim_time_s=sim_time,
+        step_time_s=step_time, extras=dict(trial.extras),
+        series=pd.DataFrame(trial.rows) if record_series else None,
+    )
+
+
+def configure_trial(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--object", required=True, help="catalog key (see `workbench objects`)")
+    parser.add_argument("--condition", default="stabilized", help="stabilized or benchmark")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="print the result (status, features, timings) as JSON")
+    parser.add_argument("--save", default=None, help="write the time series to this .parquet or .csv file")
+    parser.add_argument("--gui", action="store_true", help="open PyBullet's own window (needs a display)")
+    add_catalog_argument(parser)
+    from workbench.protocol.settings import add_config_argument
+
+    add_config_argument(parser)
+
+
+def _format_summary(r: TrialResult) -> str:
+    lines = [f"{r.object_key} ({r.condition}, seed {r.seed}): {r.status}" + (f" - {r.message}" if r.message else ""),
+             f"  {r.sim_time_s:.2f} s simulated in {r.wall_time_s:.2f} s wall "
+             f"({100 * (1 - r.step_time_s / max(r.wall_time_s, 1e-9)):.0f} % outside stepSimulation)",
+             "  phases end at: " + ", ".join(f"{k} {v:.2f} s" for k, v in r.phase_end_s.items())]
+    x = r.extras
+    if "alpha_contact_rad" in x:
+        lines.append(f"  alpha_o: {x['alpha_contact_rad']:.3f} rad at contact -> target "
+                     f"{x.get('alpha_target_rad', math.nan):.3f} -> {x.get('alpha_stabilized_rad', math.nan):.3f} "
+                     f"stabilized; d = {1000 * x['d_contact_m']:.1f} mm")
+    if r.ok:
+        f = r.feature_vector()
+        lines.append("  Theta_grasp_init (deg): " + " ".join(f"{v:.1f}" for v in f[0:6]))
+        lines.append("  Theta_grasp_fin  (deg): " + " ".join(f"{v:.1f}" for v in f[6:12]))
+        lines.append("  Theta_wrap       (deg): " + " ".join(f"{v:.1f}" for v in f[12:21]))
+        lines.append("  tau thumb   (counts): " + " ".join(f"{v:.0f}" for v in f[21:33]))
+        lines.append("  tau middle  (counts): " + " ".join(f"{v:.0f}" for v in f[33:45]))
+    return "\n".join(lines)
+
+
+def run_trial_command(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    save = Path(args.save) if args.save else None
+    if save is not None and save.suffix not in (".parquet", ".csv"):
+        raise ConfigError(f"--save {save}: expected a .parquet or .csv path")
+    from workbench.protocol.settings import trial_config
+
+    result = run_trial(args.object, args.condition, args.seed, config=trial_config(args),
+                       record_series=save is not None, gui=args.gui)
+    if save is not None:
+        from workbench.core.atomic import write_atomic, write_text_atomic
+
+        save.parent.mkdir(parents=True, exist_ok=True)
+        if save.suffix == ".csv":
+            write_text_atomic(save, result.series.to_csv(index=False))
+        else:
+            write_atomic(save, lambda tmp: result.series.to_parquet(tmp, index=False))
+    if args.json:
+        print(json.dumps(result.summary(), indent=1))
+    else:
+        print(_format_summary(result))
+        if save is not None:
+            print(f"  time series ({len(result.series)} rows) written to {save}")
+    return 0 if result.ok else 1
+
+
