@@ -8,11 +8,14 @@ serial or parallel.
 from __future__ import annotations
 
 import operator
+import zlib
 from typing import Any
+
+import numpy as np
 
 from workbench.core.errors import ConfigError
 
-#: Seeds are whole numbers in [0, MAX_SEED]: the range of a dataset's trial seeds (`workbench.data.dataset.trial_seed`
+#: Seeds are whole numbers in [0, MAX_SEED]: the range of a dataset's trial seeds (`trial_seed`
 #: draws one 32-bit word) and of scikit-learn's `random_state`, so every seed the workbench takes can be replayed.
 MAX_SEED = 2**32 - 1
 
@@ -40,3 +43,63 @@ def check_seed(value: Any, name: str = "seed") -> int:
     if not 0 <= number <= MAX_SEED:
         raise ConfigError.out_of_range(name, value, expected)
     return int(number)
+
+
+#: The seed domains of `trial_seed`: evaluation trials (`workbench.data.dataset.collect`) and stable-grasp
+#: demonstrations (`workbench.protocol.demonstrate`). The domain is an input of the derivation, so the two never
+#: share a seed stream (the model is never fitted on the placements of the trials it is evaluated on).
+SEED_DOMAINS: tuple[str, ...] = ("evaluation", "demonstration")
+
+
+def check_int_at_least(name: str, value: Any, minimum: int = 0) -> int:
+    """An int >= `minimum`, or a ConfigError naming `name` and the bound.
+
+    Args:
+        name: the setting's name in the error message ("trials", "trial_index", ...).
+        value: the candidate (an int; booleans and floats are refused).
+        minimum: the smallest valid value.
+
+    Returns:
+        The value, an int.
+
+    Raises:
+        ConfigError: not a whole number, or below `minimum`.
+    """
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        number = operator.index(value)
+    except TypeError:
+        raise ConfigError.out_of_range(name, value, f"an integer >= {minimum}") from None
+    if number < minimum:
+        raise ConfigError.out_of_range(name, value, f"an integer >= {minimum}")
+    return number
+
+
+def trial_seed(seed: int, object_key: str, trial_index: int, *, domain: str = "evaluation") -> int:
+    """The seed of trial `trial_index` of `object_key` in a collection seeded with `seed`.
+
+    numpy `SeedSequence([seed, crc32(domain), crc32(object_key), trial_index])` drawn to one 32-bit word. The
+    domain and the object enter through `zlib.crc32` of their UTF-8 text, which is stable across processes and
+    Python versions (unlike `hash()`); the domain word is never 0, so the entropy lists of the two domains differ
+    in a word SeedSequence mixes (it pads short lists with zeros). The condition is deliberately not an input:
+    both conditions of a trial share its seed and so its operator placement.
+
+    Args:
+        seed: the collection's seed (>= 0).
+        object_key: the object's catalog key.
+        trial_index: the trial's index for that object (>= 0).
+        domain: "evaluation" (dataset trials) or "demonstration" (stable-grasp demonstrations).
+
+    Returns:
+        The trial's seed, an integer in [0, 2**32).
+
+    Raises:
+        ConfigError: a seed outside [0, 2^32 - 1], a negative trial index, or an unknown domain.
+    """
+    seed = check_seed(seed)
+    trial_index = check_int_at_least("trial_index", trial_index)
+    if domain not in SEED_DOMAINS:
+        raise ConfigError.out_of_range("domain", domain, f"one of {', '.join(SEED_DOMAINS)}")
+    entropy = [seed, zlib.crc32(domain.encode("utf-8")), zlib.crc32(str(object_key).encode("utf-8")), trial_index]
+    return int(np.random.SeedSequence(entropy).generate_state(1, dtype=np.uint32)[0])
