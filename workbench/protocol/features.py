@@ -15,16 +15,12 @@ from typing import TYPE_CHECKING, Literal, Sequence, get_args
 import numpy as np
 
 from workbench.core.errors import ConfigError
+from workbench.sim.hand_joints import ENCODER_CHANNELS, FINGERS, PHALANX_JOINTS  # the hand's 15 encoders
 
 if TYPE_CHECKING:
     import pandas as pd
 
-FINGERS = ("thumb", "index", "middle", "ring", "little")
-PHALANX_JOINTS = (1, 2, 3)
 N_TAXELS = 12
-
-#: The 15 hall-effect encoder channels of the iCub v2 hand, in the order of `Hand.encoders_deg()`.
-ENCODER_CHANNELS: tuple[str, ...] = tuple(f"{f}_{k}" for f in FINGERS for k in PHALANX_JOINTS)
 
 GRASP_CHANNELS = tuple(c for c in ENCODER_CHANNELS if c.startswith(("thumb_", "middle_")))
 WRAP_CHANNELS = tuple(c for c in ENCODER_CHANNELS if c.startswith(("index_", "ring_", "little_")))

@@ -35,8 +35,7 @@ from gymnasium import spaces
 
 from workbench.sim.env import FINGERTIP_ORDER, HandEnv, PhysicsDiverged
 from workbench.core.errors import ConfigError
-from workbench.protocol.features import ENCODER_CHANNELS
-from workbench.sim.hand import MOTORS, VOLTAGE_MOTORS
+from workbench.sim.hand import ENCODER_CHANNELS, MOTORS, VOLTAGE_MOTORS
 from workbench.sim.tactile import MAX_COUNTS, N_TAXELS, calibration_counts_per_n
 
 ENV_ID = "workbench/iCubHandPinch-v0"
