@@ -9,7 +9,7 @@ import sys
 
 from workbench.learning.analysis import analyze
 from workbench.learning.analysis_report import format_analysis
-from workbench.data.dataset import read_dataset
+from workbench.data.schema import read_dataset
 
 
 def main(argv: list[str]) -> int:

@@ -15,7 +15,7 @@ import numpy as np
 import workbench.sim.gym  # noqa: F401 - registers the environment
 from workbench.protocol.controllers import ForceController, ForceControllerConfig, GripController, GripControllerConfig
 from workbench.sim.env import OPEN_POSE
-from workbench.protocol.trial import ProtocolConfig
+from workbench.protocol.config import ProtocolConfig
 
 
 def main(argv: list[str]) -> int:

@@ -1,10 +1,10 @@
 """How many independent directions the wrap encoders span: the effective rank of the 9 Theta_wrap channels.
 
-Shows `experiments.effective_rank` on a collected dataset: the singular values of the centred Theta_wrap
+Shows `workbench.learning.experiments.effective_rank` on a collected dataset: the singular values of the centred Theta_wrap
 columns over the stabilized ok trials, and how many carry at least 1 % of the variance. Stiff couplings that
 close ring and little together give few directions; elastic ones, where each phalanx stops on the object, more.
 Also prints the dataset's ok rate.
-Run: python examples/03_wrap_rank.py DATASET [CONDITION]
+Run: python examples/07_wrap_rank.py DATASET [CONDITION]
      e.g. after `workbench collect --objects pudding_box,apple --trials 4 --conditions stabilized --out d.parquet`
 """
 
