@@ -76,12 +76,12 @@ def test_result_file_of_a_usage_error(tmp_path, capsys):
 
 
 def test_result_file_of_a_runner_that_returns_a_summary(tmp_path, monkeypatch):
-    from workbench.data import dataset
+    from workbench.commands import collect
 
     def run(args):
         return {"text": "3 trials", "files": [tmp_path / "d.parquet"], "rate": float("nan")}
 
-    monkeypatch.setattr(dataset, "run_collect", run)
+    monkeypatch.setattr(collect, "run", run)
     path = tmp_path / "result.json"
     assert main(["--result", str(path), "collect", "--objects", "apple", "--trials", "1", "--out", "d.parquet"]) == 0
     data = _result(path)
@@ -90,12 +90,12 @@ def test_result_file_of_a_runner_that_returns_a_summary(tmp_path, monkeypatch):
 
 
 def test_result_file_of_a_bug_names_it_and_the_traceback_still_propagates(tmp_path, monkeypatch):
-    from workbench.data import dataset
+    from workbench.commands import collect
 
     def run(args):
         raise ValueError("boom")
 
-    monkeypatch.setattr(dataset, "run_collect", run)
+    monkeypatch.setattr(collect, "run", run)
     path = tmp_path / "result.json"
     with pytest.raises(ValueError, match="boom"):
         main(["--result", str(path), "collect", "--objects", "apple", "--trials", "1", "--out", "d.parquet"])

@@ -18,6 +18,7 @@ import time
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from types import SimpleNamespace
 
 import pandas as pd
 import pytest
@@ -123,7 +124,13 @@ def test_the_commands_default_outputs_follow_the_current_directory(monkeypatch, 
 
     monkeypatch.chdir(tmp_path)
     calls = {}
-    monkeypatch.setattr(reproduce, "reproduce", lambda **kw: calls.setdefault("reproduce", []).append(kw))
+    def fake_reproduce(**kw):
+        calls.setdefault("reproduce", []).append(kw)
+        report = SimpleNamespace(to_text=lambda: "the report")
+        timings = {"collection_s": 1.0, "n_rows": 0, "evaluation_s": 1.0}
+        return reproduce.Reproduction(report=report, data={"reproduce": timings}, out=kw["out"])
+
+    monkeypatch.setattr(reproduce, "reproduce", fake_reproduce)
     assert main(["reproduce", "--quick"]) == 0 and main(["reproduce"]) == 0
     assert [c["out"] for c in calls["reproduce"]] == [tmp_path / "reproduce-quick", tmp_path / "reproduce"]
 

@@ -261,7 +261,7 @@ def test_app_refuses_a_collection_over_the_limit(tmp_path):
 def test_cli_limit_flags_reach_the_config(monkeypatch):
     import argparse
 
-    from workbench.web.app import configure_serve, shared_machine_settings
+    from workbench.commands.serve import configure as configure_serve, shared_machine_settings
 
     parser = argparse.ArgumentParser()
     configure_serve(parser)

@@ -619,6 +619,56 @@ def test_evaluation_job_failure_is_the_commands_error_line(tmp_path, fake_comman
     assert job.wait(60) == "failed" and job.message == line and job.report is None
 
 
+def test_evaluation_job_that_exits_0_without_its_report_failed(tmp_path, fake_command):
+    fake_command(outcome={"exit_code": 0, "status": "ok", "summary": {"text": "claims success"}})
+    job = EvaluationJob(tmp_path / "d.parquet", out_dir=tmp_path / "eval", curve_repeats=0)
+    assert job.wait(60) == "failed" and job.message == "workbench evaluate exited with status 0"
+    assert job.report is None and job.text == ""
+
+
+def test_evaluation_job_with_an_unreadable_report_failed(tmp_path, fake_command):
+    out = tmp_path / "eval"
+    fake_command(files={out / "report.json": "{not json"}, outcome={"exit_code": 0, "status": "ok"})
+    job = EvaluationJob(tmp_path / "d.parquet", out_dir=out, curve_repeats=0)
+    assert job.wait(60) == "failed" and job.message.startswith(f"cannot read the report {out / 'report.json'}: ")
+    assert job.report is None
+
+
+def test_evaluation_job_polled_from_many_threads_ends_once(tmp_path, fake_command, monkeypatch):
+    """The monitor thread and the tabs poll the same job: its outcome is read once and every poll agrees."""
+    out = tmp_path / "eval"
+    fake_command(files={out / "report.json": json.dumps({"stabilized": {}})},
+                 outcome={"exit_code": 0, "status": "ok", "summary": {"text": "Table I ..."}})
+    job = EvaluationJob(tmp_path / "d.parquet", out_dir=out, curve_repeats=0)
+    job._proc.process.wait(60)
+    finishes = []
+    finish = job._finish
+
+    def counted():
+        finishes.append(1)
+        time.sleep(0.05)  # a slow read: without the lock, other polls would finish the job again meanwhile
+        return finish()
+
+    monkeypatch.setattr(job, "_finish", counted)
+    states: list[str] = []
+    threads = [threading.Thread(target=lambda: states.append(job.poll())) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert states == ["done"] * 8 and len(finishes) == 1 and job.text == "Table I ..."
+
+
+def test_cancelled_evaluation_job_stays_cancelled(tmp_path, fake_command):
+    out = tmp_path / "eval"
+    fake_command(files={out / "report.json": "{}"}, outcome={"exit_code": 0, "status": "ok"})
+    job = EvaluationJob(tmp_path / "d.parquet", out_dir=out, curve_repeats=0)
+    job.cancel()
+    assert (job.state, job.message) == ("cancelled", "evaluation cancelled")
+    job._proc.process.wait(60)
+    assert job.poll() == "cancelled" and job.report is None
+
+
 @pytest.mark.slow
 def test_batch_job_collects_with_progress(tmp_path):
     job = BatchJob(_spec(tmp_path, ("tennis_ball",), 2))

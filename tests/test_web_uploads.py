@@ -82,7 +82,8 @@ def test_upload_settings_and_mass_are_checked():
 def test_serve_options_and_no_upload_together_with_a_catalog(tmp_path):
     import argparse
 
-    from workbench.web.app import ServeConfig, configure_serve, shared_machine_settings
+    from workbench.commands.serve import configure as configure_serve, shared_machine_settings
+    from workbench.web.app import ServeConfig
     from workbench.protocol.trial import TrialConfig
 
     parser = argparse.ArgumentParser()

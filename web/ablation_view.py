@@ -18,6 +18,7 @@ import numpy as np
 
 from workbench.web.access import confine
 from workbench.core.errors import DatasetError
+from workbench.core.formatting import MISSING_MARKDOWN, number, percent_of
 from workbench.protocol.features import FEATURE_SET_SHORT
 
 #: The sections of an ablation report, in `workbench.learning.ablate.ablate`'s order.
@@ -85,20 +86,6 @@ def read_ablation(path: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
-
-
-def _pct(entry: Mapping[str, Any] | None) -> str:
-    """Accuracy (%) as mean±std over the folds."""
-    if not entry or entry.get("mean") is None:
-        return "–"
-    std = entry.get("std")
-    return f"{100 * entry['mean']:.1f}" + (f"±{100 * std:.1f}" if std is not None else "")
-
-
-def _mrad(value: Any) -> str:
-    return "–" if value is None or not np.isfinite(value) else f"{1000 * value:.1f}"
-
-
 def _table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" if k == 0 else "---:" for k in range(len(head)))
              + "|"]
@@ -120,6 +107,10 @@ def ablation_markdown(data: Mapping[str, Any], *, path: Path | None = None) -> s
                            f"({type(exc).__name__}: {exc})") from None
 
 
+def _mrad(value: float | None) -> str:
+    return number(value, ".1f", scale=1000, missing=MISSING_MARKDOWN)
+
+
 def _markdown(data: Mapping[str, Any], path: Path | None) -> str:
     s = data["settings"]
     sets, csets = list(s["feature_sets"]), list(s["classifier_sets"])
@@ -131,26 +122,26 @@ def _markdown(data: Mapping[str, Any], path: Path | None) -> str:
     rows = []
     for name, r in data["layers"].items():
         m = r.get("mcnemar_vs_full_all") or {}
-        p = "–" if m.get("p") is None else f"{m['p']:.2g} ({m['n']})"
+        p = MISSING_MARKDOWN if m.get("p") is None else f"{m['p']:.2g} ({m['n']})"
         rows.append([name, f"{100 * r['ok_rate']:.0f}", _mrad(r["alpha_std_median_rad"]),
-                     *(_pct(r["accuracy"].get(n)) for n in sets), p])
+                     *(percent_of(r["accuracy"].get(n), style="compact") for n in sets), p])
     out += ["**1. Layers of the stabilizer**", _table(["variant", "ok %", "α std", *short, "McNemar"], rows)]
     out.append("**2. Sensor noise** (stabilized)")
     for sweep, sw in data["noise"].items():
         rows = [[f"{r['level']:g} {sw['unit']}", f"{100 * r['ok_rate']:.0f}", _mrad(r["alpha_std_median_rad"]),
-                 *(_pct(r["accuracy"].get(n)) for n in sets)] for r in sw["levels"]]
+                 *(percent_of(r["accuracy"].get(n), style="compact") for n in sets)] for r in sw["levels"]]
         out += [f"{sweep} noise (`{sw['path']}`, default {sw['default']:g} {sw['unit']})",
                 _table(["level", "ok %", "α std", *short], rows)]
     if not data["noise"]:
         out.append("_no noise sweep in this report_")
     c = data["classifiers"]
-    rows = [[name, *(_pct(per_set.get(n)) for n in csets),
+    rows = [[name, *(percent_of(per_set.get(n), style="compact") for n in csets),
              f"{np.mean([per_set[n]['fit_time_s'] for n in csets if n in per_set]):.3f}"]
             for name, per_set in c["results"].items()]
     out += [f"**3. Classifiers on the same folds** (full, {c['n_objects']} objects, {c['n_trials']} trials; fit "
             "time: mean per fold and feature set, wall clock)", _table(["classifier", *cshort, "fit s"], rows)]
     pl = data["placement"]
-    rows = [[name, *(_pct((pl.get(name) or {}).get(n)) for n in sets)]
+    rows = [[name, *(percent_of((pl.get(name) or {}).get(n), style="compact") for n in sets)]
             for name in ("narrow_cv", "wide_cv", "narrow_to_wide")]
     out += [f"**4. Placement generalisation** (narrow: every operator range × {s['narrow_factor']:g}, "
             f"±{1000 * pl['narrow_operator']['lateral_range_m']:.0f} mm; wide: "

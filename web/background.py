@@ -4,6 +4,9 @@
   half-way); progress is the count of finished trial parts in `<out>.parts/`; cancel terminates it.
 - `EvaluationJob`: `workbench evaluate --json --out` in a subprocess; the report is read back from the JSON.
 
+Both are a `SubprocessJob`: one state machine (running -> done, failed or cancelled) under one lock, since the
+monitor thread and the tabs poll the same job.
+
 Each command runs as `workbench --result PATH ...`: its outcome (status, error line, summary) comes back as
 that JSON file, written atomically by `workbench.commands.cli`, never scraped from what it prints.
 
@@ -87,8 +90,8 @@ class _Subprocess:
         self.poll()
 
     def result(self) -> dict[str, Any] | None:
-        """The command's outcome file (`workbench.core.command_result.RESULT_FORMAT`), or None if it wrote none (it was killed)
-        or wrote something else."""
+        """The command's outcome file (`workbench.core.command_result.RESULT_FORMAT`), or None if it wrote none (it
+        was killed) or wrote something else."""
         try:
             data = json.loads(self.result_path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
@@ -148,15 +151,57 @@ class BatchSpec:
         return len(self.objects) * len(self.conditions) * self.trials
 
 
+class SubprocessJob:
+    """A `workbench` command in the background (`_Subprocess`) and the state machine of its outcome, under one lock.
 
-class _SubprocessJob:
-    """What the batch and evaluation jobs share: a `_Subprocess` in `self._proc`, `poll()` and `state`."""
+    `state` starts "running" and changes once: to "done" or "failed" when `poll` finds the process ended (done:
+    it exited with 0, its output exists and `_finish` accepts it; failed otherwise, `message` saying why), or to
+    "cancelled" by `cancel`. Each job says what its output is (`_output`), what a success leaves
+    (`_finish`) and what a cancel says (`_cancelled`); the monitor thread and the tabs may poll it at once.
 
-    _proc: "_Subprocess"
-    state: JobState
+    Args:
+        command: the command and its arguments, e.g. `("collect", "--objects", ...)`.
+    """
 
-    def poll(self) -> JobState:  # pragma: no cover - each job defines it
-        raise NotImplementedError
+    def __init__(self, command: Sequence[str]):
+        self.state: JobState = "running"
+        self.message = ""
+        self._lock = threading.Lock()
+        self._proc = _Subprocess(command)
+
+    def _output(self) -> Path:
+        """The file a successful run leaves."""
+        raise NotImplementedError  # pragma: no cover - each job defines it
+
+    def _finish(self) -> tuple[JobState, str]:
+        """The state and message of a run that exited with 0 and left its output (called under the lock)."""
+        raise NotImplementedError  # pragma: no cover - each job defines it
+
+    def _cancelled(self) -> str:
+        """The message of a cancelled run, once its processes are stopped (called under the lock)."""
+        raise NotImplementedError  # pragma: no cover - each job defines it
+
+    def poll(self) -> JobState:
+        """Update and return the state."""
+        with self._lock:
+            if self.state != "running":
+                return self.state
+            code = self._proc.poll()
+            if code is None:
+                return self.state
+            if code == 0 and self._output().exists():
+                self.state, self.message = self._finish()
+            else:
+                self.state, self.message = "failed", self._proc.failure(code)
+            return self.state
+
+    def cancel(self) -> None:
+        """Stop the command and its process group (a job that has ended stays as it is)."""
+        with self._lock:
+            if self.state != "running":
+                return
+            self._proc.stop()
+            self.state, self.message = "cancelled", self._cancelled()
 
     @property
     def elapsed_s(self) -> float:
@@ -164,14 +209,15 @@ class _SubprocessJob:
         return end - self._proc.started
 
     def wait(self, timeout_s: float) -> JobState:
+        """Poll until the job ends or `timeout_s` (s) pass; returns the state."""
         deadline = time.monotonic() + timeout_s
         while self.poll() == "running" and time.monotonic() < deadline:
             time.sleep(0.1)
         return self.state
 
 
-class BatchJob(_SubprocessJob):
-    """One `workbench collect` run in the background.
+class BatchJob(SubprocessJob):
+    """One `workbench collect` run in the background; its message is the collection's summary line.
 
     Args:
         spec: what to collect.
@@ -179,14 +225,11 @@ class BatchJob(_SubprocessJob):
 
     def __init__(self, spec: BatchSpec):
         self.spec = spec
-        self.state: JobState = "running"
-        self.message = ""
         command = ("collect", "--objects", ",".join(spec.objects), "--trials", str(spec.trials),
                     "--conditions", ",".join(spec.conditions), "--out", str(spec.out), "--seed", str(spec.seed),
                     "--workers", str(spec.workers), "--csv", "--no-progress", *spec.collect_args)
         spec.out.parent.mkdir(parents=True, exist_ok=True)
-        self._proc = _Subprocess(command)
-        self._lock = threading.Lock()
+        super().__init__(command)
 
     @property
     def parts_dir(self) -> Path:
@@ -205,37 +248,23 @@ class BatchJob(_SubprocessJob):
         done = self.spec.total if self.state == "done" else min(completed_trials(self.spec.out), self.spec.total)
         return done, self.spec.total
 
-    def poll(self) -> JobState:
-        """Update and return the state."""
-        with self._lock:
-            if self.state != "running":
-                return self.state
-            code = self._proc.poll()
-            if code is None:
-                return self.state
-            if code == 0 and self.spec.out.exists():
-                self.state = "done"
-                self.message = str(self._proc.summary().get("text", ""))
-            else:
-                self.state = "failed"
-                self.message = self._proc.failure(code)
-            return self.state
+    def _output(self) -> Path:
+        return self.spec.out
 
-    def cancel(self) -> None:
-        """Stop the collection and its workers; the finished trials stay in the parts directory."""
-        with self._lock:
-            if self.state != "running":
-                return
-            self._proc.stop()
-            self.state = "cancelled"
-            done = completed_trials(self.spec.out)
-            self.message = (f"cancelled after {done} of {self.spec.total} trials; they are kept in "
-                            f"{self.parts_dir} and the same batch started again resumes from them")
+    def _finish(self) -> tuple[JobState, str]:
+        return "done", str(self._proc.summary().get("text", ""))
+
+    def _cancelled(self) -> str:
+        """The finished trials stay in the parts directory."""
+        done = completed_trials(self.spec.out)
+        return (f"cancelled after {done} of {self.spec.total} trials; they are kept in {self.parts_dir} and the same "
+                "batch started again resumes from them")
 
 
-
-class EvaluationJob(_SubprocessJob):
+class EvaluationJob(SubprocessJob):
     """`workbench evaluate` on a dataset, in the background; the report and its plots land in a directory.
+
+    Once done, `report` is the JSON report and `text` the report's text as the command printed it.
 
     Args:
         dataset: the dataset file (.parquet or .csv).
@@ -250,36 +279,24 @@ class EvaluationJob(_SubprocessJob):
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.json_path = self.out_dir / "report.json"
-        self.state: JobState = "running"
-        self.message = ""
         self.report: dict[str, Any] | None = None
         self.text = ""
-        self._proc = _Subprocess(("evaluate", str(self.dataset), "--json", str(self.json_path), "--out",
-                                  str(self.out_dir), "--seed", str(seed), "--curve-repeats", str(curve_repeats)))
+        super().__init__(("evaluate", str(self.dataset), "--json", str(self.json_path), "--out", str(self.out_dir),
+                          "--seed", str(seed), "--curve-repeats", str(curve_repeats)))
 
-    def poll(self) -> JobState:
-        if self.state != "running":
-            return self.state
-        code = self._proc.poll()
-        if code is None:
-            return self.state
-        if code == 0 and self.json_path.exists():
-            try:
-                self.report = json.loads(self.json_path.read_text())
-                self.text = str(self._proc.summary().get("text", ""))
-                self.state = "done"
-            except (OSError, json.JSONDecodeError) as exc:
-                self.state, self.message = "failed", f"cannot read the report {self.json_path}: {exc}"
-        else:
-            self.state = "failed"
-            self.message = self._proc.failure(code)
-        return self.state
+    def _output(self) -> Path:
+        return self.json_path
 
-    def cancel(self) -> None:
-        if self.state == "running":
-            self._proc.stop()
-            self.state, self.message = "cancelled", "evaluation cancelled"
+    def _finish(self) -> tuple[JobState, str]:
+        try:
+            self.report = json.loads(self.json_path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            return "failed", f"cannot read the report {self.json_path}: {exc}"
+        self.text = str(self._proc.summary().get("text", ""))
+        return "done", ""
 
+    def _cancelled(self) -> str:
+        return "evaluation cancelled"
 
     def image(self, name: str) -> Path | None:
         path = self.out_dir / name

@@ -6,7 +6,6 @@ Markdown strings go into `gui.add_markdown`; images are RGB uint8 arrays for `gu
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -14,9 +13,17 @@ from typing import Any
 import numpy as np
 
 from workbench.core.errors import WorkbenchError
-from workbench.protocol.features import FEATURE_SET_SYMBOLS, FEATURE_SETS, GRASP_CHANNELS, THETA_GRASP_FIN, THETA_GRASP_INIT, \
-    THETA_WRAP, WRAP_CHANNELS
+from workbench.core.formatting import MISSING_MARKDOWN, number, percent_of
 from workbench.objects.catalog import ObjectSpec
+from workbench.protocol.features import (
+    FEATURE_SET_SYMBOLS,
+    FEATURE_SETS,
+    GRASP_CHANNELS,
+    THETA_GRASP_FIN,
+    THETA_GRASP_INIT,
+    THETA_WRAP,
+    WRAP_CHANNELS,
+)
 
 PHASE_ORDER = ("approach", "stabilize", "squeeze", "wrap")
 
@@ -69,8 +76,7 @@ def features_markdown(summary: Mapping[str, Any]) -> str:
         return "_no features: the trial did not complete_"
 
     def fmt(name: str) -> str:
-        v = features.get(name)
-        return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.1f}"
+        return number(features.get(name), ".1f", missing=MISSING_MARKDOWN)
 
     out = ["**Θ_grasp (deg)**", "", "| joint | init | fin |", "|---|---:|---:|"]
     for ch, a, b in zip(GRASP_CHANNELS, THETA_GRASP_INIT, THETA_GRASP_FIN):
@@ -83,18 +89,6 @@ def features_markdown(summary: Mapping[str, Any]) -> str:
         cells = [f"{features.get(f'tau_{finger}_{i:02d}_counts', float('nan')):.0f}" for i in range(12)]
         out.append(f"| {finger} | " + " | ".join(cells) + " |")
     return "\n".join(out)
-
-
-def _pct(cell: Mapping[str, Any] | tuple | None) -> str:
-    if cell is None:
-        return "–"
-    if isinstance(cell, Mapping):
-        mean, std = cell.get("mean"), cell.get("std")
-    else:
-        mean, std = cell[0], (cell[1] if len(cell) > 1 else None)
-    if mean is None:
-        return "–"
-    return f"{100 * mean:.1f} ± {100 * std:.1f}" if std is not None else f"{100 * mean:.1f}"
 
 
 def accuracy_markdown(report: Mapping[str, Any]) -> str:
@@ -112,7 +106,8 @@ def accuracy_markdown(report: Mapping[str, Any]) -> str:
         for n in names:
             cells = []
             for c in conditions:
-                cells += [_pct(ours[c].get(n)), _pct(theirs.get(c, {}).get(n))]
+                cells += [percent_of(ours[c].get(n), style="markdown"),
+                          percent_of(theirs.get(c, {}).get(n), style="markdown")]
             out.append(f"| {FEATURE_SET_SYMBOLS.get(n, n)} | " + " | ".join(cells) + " |")
         out.append("")
     comparison = report.get("comparison") or {}
@@ -120,11 +115,9 @@ def accuracy_markdown(report: Mapping[str, Any]) -> str:
         out += ["**Stabilized vs benchmark** (Fisher's exact test on pooled out-of-fold correctness)", "",
                 "| features | difference (points) | Fisher p |", "|---|---:|---:|"]
         for n, c in comparison.items():
-            diff = c.get("difference")
-            p = c.get("fisher_exact_p", c.get("fisher_p"))
-            diff_text = "–" if diff is None else f"{100 * diff:+.1f}"
-            p_text = "–" if p is None else f"{p:.2g}"
-            out.append(f"| {FEATURE_SET_SYMBOLS.get(n, n)} | {diff_text} | {p_text} |")
+            diff = number(c.get("difference"), "+.1f", scale=100, missing=MISSING_MARKDOWN)
+            p = number(c.get("fisher_exact_p", c.get("fisher_p")), ".2g", missing=MISSING_MARKDOWN)
+            out.append(f"| {FEATURE_SET_SYMBOLS.get(n, n)} | {diff} | {p} |")
         out.append("")
     excluded = report.get("excluded", {}).get("n_rows", {})
     if excluded:

@@ -1,4 +1,5 @@
-"""The experiments the paper could not run: `workbench ablate [--quick] [--out DIR] [--workers N]`.
+"""The experiments the paper could not run: `workbench ablate [--quick] [--out DIR] [--workers N]`
+(`workbench.commands.ablate`).
 
 Every variant is collected with `workbench.data.dataset.collect` on the same seeds, hence the same operator
 placements (a trial's seed depends on the collection seed, the object and the trial index only), so variants
@@ -27,7 +28,6 @@ The report's text tables and plots are `workbench.learning.ablation_report`'s.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import os
 import time
@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from workbench.core import paths
 from workbench.core.errors import ConfigError
 from workbench.data.trial_function import TrialFunction
 
@@ -386,31 +385,3 @@ def ablate(settings: AblationSettings, *, out: str | os.PathLike, base_config: A
         "placement": placement, "warnings": warnings, "collection_wall_s": dict(collector.wall_s),
         "total_wall_s": time.perf_counter() - t0,
     })
-
-
-def configure_ablate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--quick", action="store_true",
-                        help=f"{len(QUICK_OBJECTS)} objects x {QUICK_TRIALS} trials, 4 noise levels per sweep")
-    parser.add_argument("--out", default=None, help="directory for the collections, report and plots "
-                                                       "(default ./ablate, --quick ./ablate-quick)")
-    parser.add_argument("--workers", type=int, default=2, help="worker processes per collection (default 2)")
-    parser.add_argument("--objects", default=None, help="catalog selection (default: all; --quick: 6 objects)")
-    parser.add_argument("--trials", type=int, default=None, help="trials per object and variant (default 20; "
-                                                                 f"--quick {QUICK_TRIALS})")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-progress", action="store_true")
-
-
-def run_ablate(args: argparse.Namespace) -> int:
-    from workbench.learning.ablation_report import format_ablation, write_ablation_plots
-    from workbench.core.atomic import write_report
-
-    overrides = {k: v for k, v in (("objects", args.objects), ("trials", args.trials)) if v is not None}
-    overrides.update(seed=args.seed, workers=args.workers)
-    settings = AblationSettings.quick(**overrides) if args.quick else AblationSettings(**overrides)
-    out = Path(args.out) if args.out else paths.default_ablate_dir(quick=args.quick)
-    data = ablate(settings, out=out, progress=not args.no_progress)
-    text = format_ablation(data)
-    print(text)
-    write_report(out, text_name=TEXT_NAME, text=text, json_name=JSON_NAME, data=data, plots=write_ablation_plots)
-    return 0

@@ -13,12 +13,7 @@ from typing import Any
 
 import numpy as np
 
-
-def _pct(entry: Mapping[str, Any] | None) -> str:
-    if not entry or entry.get("mean") is None:
-        return "-"
-    std = entry.get("std")
-    return f"{100 * entry['mean']:5.1f}" + (f" +- {100 * std:4.1f}" if std is not None else "")
+from workbench.core.formatting import percent_of
 
 
 def _p(m: Mapping[str, Any] | None) -> str:
@@ -35,7 +30,7 @@ def format_ablation(data: Mapping[str, Any]) -> str:
     lines += ["1. Layers of the stabilizer", head]
     for name, r in data["layers"].items():
         lines.append(f"{name:24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
-                     + "".join(f"{_pct(r['accuracy'].get(n)):>18}" for n in sets)
+                     + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets)
                      + f"{_p(r.get('mcnemar_vs_full_all')):>20}")
     lines.append("  alpha std: median over objects of the std of alpha_o at the end of the stabilization (rad); "
                  "McNemar: All features against full")
@@ -45,13 +40,13 @@ def format_ablation(data: Mapping[str, Any]) -> str:
         lines.append(f"{'  level':24}{'ok %':>7}{'alpha std':>10}" + "".join(f"{n:>18}" for n in sets))
         for r in sw["levels"]:
             lines.append(f"  {r['level']:<8g}{sw['unit']:14}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
-                         + "".join(f"{_pct(r['accuracy'].get(n)):>18}" for n in sets))
+                         + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets))
     c = data["classifiers"]
     lines += ["", f"3. Classifiers on the same folds (full, {c['n_objects']} objects, {c['n_trials']} trials; "
               "fit time: mean per fold and feature set, wall clock, machine dependent)",
               f"{'':22}" + "".join(f"{n:>18}" for n in csets) + f"{'fit s':>13}"]
     for name, per_set in c["results"].items():
-        lines.append(f"{name:22}" + "".join(f"{_pct(per_set[n]):>18}" for n in csets)
+        lines.append(f"{name:22}" + "".join(f"{percent_of(per_set[n]):>18}" for n in csets)
                      + f"{np.mean([per_set[n]['fit_time_s'] for n in csets]):13.3f}")
     pl = data["placement"]
     lines += ["", f"4. Placement generalisation (stabilized; narrow: every operator range x "
@@ -60,7 +55,7 @@ def format_ablation(data: Mapping[str, Any]) -> str:
               f"{'':24}" + "".join(f"{n:>18}" for n in sets)]
     for name in ("narrow_cv", "wide_cv", "narrow_to_wide"):
         row = pl.get(name) or {}
-        lines.append(f"{name:24}" + "".join(f"{_pct(row.get(n)):>18}" for n in sets))
+        lines.append(f"{name:24}" + "".join(f"{percent_of(row.get(n)):>18}" for n in sets))
     for w in data["warnings"]:
         lines.append(f"warning: {w}")
     lines.append("")

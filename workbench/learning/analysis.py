@@ -22,14 +22,13 @@ Every figure the README and docs quote about *why* the conditions differ comes f
   least `rank_variance_fraction`. The wrap motors are 2 (index proximal, ring+little) plus a distal coupling, so
   9 channels carry fewer independent values.
 
-`workbench analyze DATASET [--json PATH] [--out DIR]` prints the report; `--out` writes `analysis.txt`,
-`analysis.json` and the plots into DIR. docs/experiments.md ("Mechanism") describes every key. The report's text
+`workbench analyze DATASET [--json PATH] [--out DIR]` (`workbench.commands.analyze`) prints the report; `--out`
+writes `analysis.txt`, `analysis.json` and the plots into DIR. docs/experiments.md ("Mechanism") describes every key. The report's text
 and plots are `workbench.learning.analysis_report`'s.
 """
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -329,28 +328,3 @@ def analyze(df: pd.DataFrame, *, softness: Mapping[str, str] | None = None,
         "wrap_rank": wrap_rank(df, settings),
         "settings": asdict(settings),
     })
-
-
-def configure_analyze(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("dataset", help="dataset of trials: .parquet file or directory, or .csv")
-    parser.add_argument("--json", metavar="PATH", help="write the analysis as JSON (atomically)")
-    parser.add_argument("--out", metavar="DIR", help="write analysis.txt, analysis.json and the plots into DIR")
-    parser.add_argument("--active-threshold", type=float, default=10.0,
-                        help="a taxel is active above this response (counts, default 10)")
-
-
-def run_analyze(args: argparse.Namespace) -> int:
-    from workbench.learning.analysis_report import format_analysis, write_analysis_plots
-    from workbench.core.atomic import write_json, write_report
-    from workbench.data.schema import read_dataset
-
-    settings = AnalysisSettings(active_threshold_counts=args.active_threshold)
-    data = analyze(read_dataset(args.dataset), settings=settings)
-    text = format_analysis(data)
-    print(text)
-    if args.json:
-        print(f"wrote {write_json(data, args.json)}")
-    if args.out:
-        write_report(args.out, text_name=TEXT_NAME, text=text, json_name=JSON_NAME, data=data,
-                     plots=write_analysis_plots)
-    return 0

@@ -12,16 +12,13 @@ from typing import Any
 
 import numpy as np
 
+from workbench.core.formatting import number
 from workbench.objects.spec import SOFTNESS_ORDER
 from workbench.protocol.results import CONDITIONS
 
 SPREAD_PLOT = "spread_ratios.png"
 SQUEEZE_PLOT = "squeeze_by_softness.png"
 TAXEL_PLOT = "taxel_statistics.png"
-
-
-def _f(value: Any, fmt: str) -> str:
-    return "-" if value is None or (isinstance(value, float) and not np.isfinite(value)) else format(value, fmt)
 
 
 def format_analysis(data: Mapping[str, Any]) -> str:
@@ -34,19 +31,19 @@ def format_analysis(data: Mapping[str, Any]) -> str:
     for key, label in (("alpha", "alpha_o at end of stabilize"), ("theta_init_total", "Theta_grasp_init (total)")):
         s = summ[key]
         lines.append(f"  {label:30} ratio < 1 for {s['n_below_1']}"
-                     f" of {s['n_objects']} objects, median ratio {_f(s['median_ratio'], '.2f')}")
+                     f" of {s['n_objects']} objects, median ratio {number(s['median_ratio'], '.2f')}")
     chans = [k.removeprefix("theta_init_") for k in summ if k.startswith("theta_init_") and k != "theta_init_total"]
     lines.append("  per channel (median ratio, objects below 1): " + ", ".join(
-        f"{c} {_f(summ['theta_init_' + c]['median_ratio'], '.2f')} ({summ['theta_init_' + c]['n_below_1']})"
+        f"{c} {number(summ['theta_init_' + c]['median_ratio'], '.2f')} ({summ['theta_init_' + c]['n_below_1']})"
         for c in chans))
     lines.append(f"  {'object':18}{'paired':>7}{'alpha std stab':>16}{'bench':>8}{'ratio':>7}"
                  f"{'Th_init std stab':>18}{'bench':>8}{'ratio':>7}")
     for obj, o in sp["objects"].items():
-        lines.append(f"  {obj:18}{o['n_paired']:>7}{_f(o['alpha_std_rad']['stabilized'], '.4f'):>16}"
-                     f"{_f(o['alpha_std_rad']['benchmark'], '.4f'):>8}{_f(o['alpha_ratio'], '.2f'):>7}"
-                     f"{_f(o['theta_init_total_std_deg']['stabilized'], '.2f'):>18}"
-                     f"{_f(o['theta_init_total_std_deg']['benchmark'], '.2f'):>8}"
-                     f"{_f(o['theta_init_total_ratio'], '.2f'):>7}")
+        lines.append(f"  {obj:18}{o['n_paired']:>7}{number(o['alpha_std_rad']['stabilized'], '.4f'):>16}"
+                     f"{number(o['alpha_std_rad']['benchmark'], '.4f'):>8}{number(o['alpha_ratio'], '.2f'):>7}"
+                     f"{number(o['theta_init_total_std_deg']['stabilized'], '.2f'):>18}"
+                     f"{number(o['theta_init_total_std_deg']['benchmark'], '.2f'):>8}"
+                     f"{number(o['theta_init_total_ratio'], '.2f'):>7}")
     if sp["left_out"]:
         lines.append("  left out (fewer paired ok trials than needed): "
                      + ", ".join(f"{o} ({k})" for o, k in sp["left_out"].items()))
@@ -54,23 +51,26 @@ def format_analysis(data: Mapping[str, Any]) -> str:
     for condition, sq in data["squeeze"].items():
         for cls, c in sq["classes"].items():
             lines.append(f"  {condition:11} {cls:10} ({c['n_objects']:>2} objects): thumb_1 "
-                         f"{_f(c['thumb_1_deg'], '.2f')}, middle_1 {_f(c['middle_1_deg'], '.2f')}, "
-                         f"pinch (sum) {_f(c['pinch_deg'], '.2f')}")
+                         f"{number(c['thumb_1_deg'], '.2f')}, middle_1 {number(c['middle_1_deg'], '.2f')}, "
+                         f"pinch (sum) {number(c['pinch_deg'], '.2f')}")
     lines += ["", "Taxels after the squeeze, per fingertip (mean of thumb and middle; "
               f"active: > {data['settings']['active_threshold_counts']:g} counts; centroid: distance from the "
               "distal joint)"]
     for condition, tx in data["taxels"].items():
         r = tx["range"]
-        lines.append(f"  {condition}: total {_f(r['total_counts'][0], '.0f')}-{_f(r['total_counts'][1], '.0f')} "
-                     f"counts, active {_f(r['active_taxels'][0], '.1f')}-{_f(r['active_taxels'][1], '.1f')}, "
-                     f"centroid {_f(r['centroid_mm'][0], '.1f')}-{_f(r['centroid_mm'][1], '.1f')} mm over objects")
+
+        def span(key: str, fmt: str) -> str:
+            return f"{number(r[key][0], fmt)}-{number(r[key][1], fmt)}"
+
+        lines.append(f"  {condition}: total {span('total_counts', '.0f')} counts, active "
+                     f"{span('active_taxels', '.1f')}, centroid {span('centroid_mm', '.1f')} mm over objects")
     lines.append(f"  {'stabilized':18}{'total':>8}{'active':>8}{'centroid mm':>13}"
                  f"{'thumb tot':>11}{'middle tot':>11}")
     for obj, o in data["taxels"].get("stabilized", {}).get("objects", {}).items():
         m = o["fingertip_mean"]
-        lines.append(f"  {obj:18}{_f(m['total_counts'], '.0f'):>8}{_f(m['active_taxels'], '.1f'):>8}"
-                     f"{_f(m['centroid_mm'], '.1f'):>13}{_f(o['thumb']['total_counts'], '.0f'):>11}"
-                     f"{_f(o['middle']['total_counts'], '.0f'):>11}")
+        lines.append(f"  {obj:18}{number(m['total_counts'], '.0f'):>8}{number(m['active_taxels'], '.1f'):>8}"
+                     f"{number(m['centroid_mm'], '.1f'):>13}{number(o['thumb']['total_counts'], '.0f'):>11}"
+                     f"{number(o['middle']['total_counts'], '.0f'):>11}")
     oc = data["outcomes"]
     lines += ["", "Outcomes"]
     for condition, c in oc["per_condition"].items():

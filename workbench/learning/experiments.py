@@ -11,14 +11,14 @@
 - Accuracy versus the number of training trials per object (3..15, 5 test trials per object), repeated random
   splits, all features, on the objects with enough ok trials in every condition (their count is reported).
 
-`workbench evaluate DATASET [--out DIR] [--json PATH]` prints the tables beside the paper's numbers.
-docs/experiments.md describes every number and the choices made. The cross-validation, the statistics and the
-curve are in `workbench.learning.crossval`; the dataset's reader and validator in `workbench.data.schema` (both re-exported).
+`workbench evaluate DATASET [--out DIR] [--json PATH]` (`workbench.commands.evaluate`) prints the tables beside
+the paper's numbers. docs/experiments.md describes every number and the choices made. The cross-validation, the
+statistics and the curve are in `workbench.learning.crossval`; the dataset's reader and validator in
+`workbench.data.schema` (both re-exported).
 """
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from workbench.core.atomic import jsonable, write_json
+from workbench.core.formatting import p_value, percent
 from workbench.learning.comparison import ComparisonResult, compare, mcnemar, mcnemar_exact_p
 from workbench.learning.crossval import (
     CrossValidationResult,
@@ -38,16 +39,15 @@ from workbench.learning.crossval import (
     prepare_conditions,
 )
 from workbench.core.errors import ConfigError, DatasetError
-from workbench.protocol.features import FEATURE_SET_LABELS, FEATURE_SETS, TAU_NORMALIZATIONS, THETA_WRAP
+from workbench.protocol.features import FEATURE_SET_LABELS, FEATURE_SETS, THETA_WRAP
 from workbench.protocol.results import CONDITIONS
 from workbench.data.schema import IDENTITY_STRING_COLUMNS, REQUIRED_COLUMNS, read_dataset, short_list, validate_dataset
 
 #: Names kept importable from here (the README's Python API and the callers before the split).
 __all__ = [
     "ComparisonResult", "CrossValidationResult", "CurveResult", "EffectiveRank", "EvaluationReport",
-    "EvaluationSettings", "PAPER_TABLE_I", "PAPER_TABLE_II", "REQUIRED_COLUMNS", "compare", "configure_evaluate",
-    "effective_rank", "evaluate", "mcnemar", "mcnemar_exact_p", "run_evaluate", "validate_dataset",
-    "write_json",
+    "EvaluationSettings", "PAPER_TABLE_I", "PAPER_TABLE_II", "REQUIRED_COLUMNS", "compare", "effective_rank",
+    "evaluate", "mcnemar", "mcnemar_exact_p", "read_dataset", "validate_dataset", "write_json",
 ]
 
 
@@ -138,19 +138,6 @@ def effective_rank(df: pd.DataFrame, columns: Sequence[str] = THETA_WRAP, *, con
 # ---------------------------------------------------------------------------------------------------- report
 
 
-def _percent(mean: float, std: float | None = None) -> str:
-    if mean is None or not np.isfinite(mean):
-        return "-"
-    text = f"{100 * mean:5.1f}"
-    return text + (f" +- {100 * std:4.1f}" if std is not None and np.isfinite(std) else "")
-
-
-def _p_value(p: float) -> str:
-    if p is None or not np.isfinite(p):
-        return "n/a"
-    return "< 1e-300" if p == 0 else f"{p:.2e}"
-
-
 @dataclass
 class EvaluationReport:
     """Everything `evaluate` measured.
@@ -213,11 +200,11 @@ class EvaluationReport:
         lines = [title, f"{'':24}" + "".join(f"{FEATURE_SET_LABELS[n]:>{width}}" for n in names)]
         for condition in CONDITIONS:
             if condition in results:
-                cells = [_percent(results[condition][n].mean, results[condition][n].std) for n in names]
+                cells = [percent(results[condition][n].mean, results[condition][n].std) for n in names]
                 n_obj = len(next(iter(results[condition].values())).labels)
                 lines.append(f"{condition + f' ({n_obj} obj)':24}" + "".join(f"{c:>{width}}" for c in cells))
             if condition in paper:
-                cells = [_percent(*paper[condition][n]) if n in paper[condition] else "-" for n in names]
+                cells = [percent(*paper[condition][n]) if n in paper[condition] else "-" for n in names]
                 lines.append(f"{'  paper':24}" + "".join(f"{c:>{width}}" for c in cells))
         return lines
 
@@ -245,18 +232,18 @@ class EvaluationReport:
             for name, c in self.comparison.items():
                 m = c.paired
                 lines.append(
-                    f"{FEATURE_SET_LABELS[name]:16}{_percent(*c.stabilized):>16}{_percent(*c.benchmark):>16}"
-                    f"{100 * c.difference:8.1f}{_p_value(c.fisher_p):>12}{_p_value(c.welch_p):>12}"
+                    f"{FEATURE_SET_LABELS[name]:16}{percent(*c.stabilized):>16}{percent(*c.benchmark):>16}"
+                    f"{100 * c.difference:8.1f}{p_value(c.fisher_p):>12}{p_value(c.welch_p):>12}"
                     f"{m.get('n', 0):>7}{m.get('stabilized_only', 0):>8}{m.get('benchmark_only', 0):>8}"
-                    f"{_p_value(m.get('p')):>12}"
+                    f"{p_value(m.get('p')):>12}"
                 )
             sens = [(n, c.failures_as_errors) for n, c in self.comparison.items() if c.failures_as_errors]
             if sens:
                 rows = sens[0][1]["rows"]
                 lines.append(f"Sensitivity, failed trials counted as errors (stabilized {rows['stabilized']} rows, "
                              f"benchmark {rows['benchmark']} rows): " + "; ".join(
-                                 f"{FEATURE_SET_LABELS[n]} {_percent(f['accuracy']['stabilized'])} vs "
-                                 f"{_percent(f['accuracy']['benchmark'])}, Fisher p {_p_value(f['p'])}"
+                                 f"{FEATURE_SET_LABELS[n]} {percent(f['accuracy']['stabilized'])} vs "
+                                 f"{percent(f['accuracy']['benchmark'])}, Fisher p {p_value(f['p'])}"
                                  for n, f in sens))
         lines += ["", f"Most-confused pairs (symmetric counts over the folds, top {s.top_pairs})"]
         for condition, per_set in self.table_i.items():
@@ -274,7 +261,7 @@ class EvaluationReport:
                 cells = []
                 for r in self.curve.values():
                     k = r.n_train.index(n) if n in r.n_train else None
-                    cells.append(_percent(r.mean[k], r.std[k]) if k is not None else "-")
+                    cells.append(percent(r.mean[k], r.std[k]) if k is not None else "-")
                 lines.append(f"{n:>4}" + "".join(f"{c:>18}" for c in cells))
         lines += ["", "Excluded trials (status != ok)"]
         for condition, total in self.excluded["n_rows"].items():
@@ -375,53 +362,3 @@ def evaluate(
         settings=settings, labels=labels, sources=sources, table_i=table_i, table_ii=table_ii,
         comparison=comparison, curve=curve, excluded=excluded, warnings=notes, timings_s=timings,
     )
-
-
-# ------------------------------------------------------------------------------------------------------- CLI
-
-
-def configure_evaluate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("dataset", help="dataset of trials: .parquet file or directory, or .csv")
-    parser.add_argument("--out", metavar="DIR", help="write the plots (PNG) into this directory")
-    parser.add_argument("--json", metavar="PATH", help="write the report as JSON (atomically)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every split (default 0)")
-    parser.add_argument("--curve-repeats", type=int, default=10, help="random splits per curve point (default 10)")
-    parser.add_argument("--n-jobs", type=int, default=1, help="parallel workers for the fits (default 1; -1: all)")
-    parser.add_argument(
-        "--feature-sets",
-        default=",".join(FEATURE_SETS),
-        help=f"comma-separated subset of {','.join(FEATURE_SETS)} (default: all five)",
-    )
-    parser.add_argument("--tau", choices=TAU_NORMALIZATIONS, default="zscore",
-                        help="how tau enters the learning: zscore (within each trial, as the iCub code; default) or "
-                             "counts (as recorded)")
-
-
-def run_evaluate(args: argparse.Namespace) -> dict[str, Any]:
-    """Run `workbench evaluate`; prints the report's text and the files written.
-
-    Returns:
-        The summary (`workbench --result` writes it): `text` (the printed report), `json` (the report's path or
-        None), `plots` (the PNGs written).
-    """
-    feature_sets = [f.strip() for f in args.feature_sets.split(",") if f.strip()]
-    df = read_dataset(args.dataset)
-    report = evaluate(
-        df, seed=args.seed, curve_repeats=args.curve_repeats, n_jobs=args.n_jobs, feature_sets=feature_sets,
-        tau_normalization=args.tau,
-    )
-    text = report.to_text()
-    print(text)
-    data = report.to_dict()
-    json_path = None
-    if args.json:
-        json_path = write_json(data, args.json)
-        print(f"wrote {json_path}")
-    plots = []
-    if args.out:
-        from workbench.learning.plots import write_plots
-
-        for path in write_plots(data, args.out):
-            plots.append(path)
-            print(f"wrote {path}")
-    return {"text": text, "json": json_path, "plots": plots}

@@ -1,43 +1,77 @@
 """The whole paper in one command: collect both conditions on the 30 objects, evaluate, compare with the paper.
 
-    workbench reproduce [--out DIR] [--trials 20] [--quick] [--workers N] [--seed S]
+    workbench reproduce [--out DIR] [--trials 20] [--quick] [--workers N] [--seed S]   (`workbench.commands.reproduce`)
 
 Writes into DIR (default `./reproduce/` of the current directory, or `./reproduce-quick/` with --quick):
 `dataset.parquet` (and its resumable parts directory: an interrupted reproduce resumes where it stopped),
 `report.json`, the plots, the mechanism analysis (`analysis.txt`, `analysis.json` and its plots, as
-`workbench analyze` writes them), and prints Tables I and II beside the paper's numbers, the stabilized-versus-
-benchmark comparison and the curve.
+`workbench analyze` writes them); the command prints Tables I and II beside the paper's numbers, the
+stabilized-versus-benchmark comparison and the curve.
 `--quick` runs a small version (10 objects of every kind, 12 trials, curve with 3 repeats) in about 2 minutes.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from workbench.core import paths
 from workbench.core.errors import ConfigError
 from workbench.protocol.results import CONDITIONS
+
+if TYPE_CHECKING:
+    from workbench.learning.experiments import EvaluationReport
 
 #: --quick: hard and soft, YCB and extra, large and small.
 QUICK_OBJECTS = ("tomato_soup_can", "pudding_box", "apple", "orange", "plum", "tennis_ball", "golf_ball",
                  "foam_brick", "stress_ball", "plush_toy")
 
 
-def reproduce(*, out: Path, trials: int = 20, quick: bool = False, workers: int | None = None, seed: int = 0,
-              progress: bool = True, config=None, catalog=None) -> dict:
-    """Collect, evaluate, write the report and plots; returns the report as a dict (with timings).
+@dataclass(frozen=True)
+class Reproduction:
+    """What `reproduce` measured and wrote.
 
-    `config` (a TrialConfig) and `catalog` (a user catalog folder; its objects join "all") go to `collect`.
+    Attributes:
+        report: the evaluation (`report.to_text()`: Tables I and II beside the paper's, the comparison, the curve).
+        data: the content of `report.json`: the report's dict with a "reproduce" entry ({"trials", "quick",
+            "objects", "n_rows", "collection_s", "evaluation_s"}).
+        out: the output directory.
     """
-    from workbench.data.dataset import collect
+
+    report: EvaluationReport
+    data: dict[str, Any]
+    out: Path
+
+
+def reproduce(*, out: Path, trials: int = 20, quick: bool = False, workers: int | None = None, seed: int = 0,
+              progress: bool = True, config=None, catalog=None) -> Reproduction:
+    """Collect, evaluate, analyse; write the report, the mechanism analysis and their plots into `out`.
+
+    Args:
+        out: the output directory (created).
+        trials: trials per object and condition (>= 4: 4-fold cross-validation).
+        quick: the small version (`QUICK_OBJECTS`, the curve with 3 repeats).
+        workers: worker processes of the collection and the fits (None: all cores).
+        seed: the collection seed and the splits' seed (>= 0).
+        progress: the collection's progress bar on stderr.
+        config: a `TrialConfig` for `collect` (None: the defaults).
+        catalog: a user catalog folder for `collect`; its objects join "all".
+
+    Returns:
+        The report, the `report.json` data (with the timings) and the output directory.
+
+    Raises:
+        ConfigError: fewer than 4 trials or an invalid seed.
+    """
     from workbench.core.atomic import write_json, write_report
+    from workbench.core.seeds import check_seed
+    from workbench.data.dataset import collect
+    from workbench.learning.analysis import JSON_NAME, TEXT_NAME, analyze
+    from workbench.learning.analysis_report import format_analysis, write_analysis_plots
     from workbench.learning.experiments import evaluate
     from workbench.learning.plots import write_plots
-
-    from workbench.protocol.results import check_seed
 
     seed = check_seed(seed)
     if trials < 4:
@@ -59,40 +93,7 @@ def reproduce(*, out: Path, trials: int = 20, quick: bool = False, workers: int 
                          "collection_s": t_collect, "evaluation_s": t_eval}
     write_json(data, out / "report.json")
     write_plots(data, out)
-    from workbench.learning.analysis import JSON_NAME, TEXT_NAME, analyze
-    from workbench.learning.analysis_report import format_analysis, write_analysis_plots
-
     mechanism = analyze(df)
     write_report(out, text_name=TEXT_NAME, text=format_analysis(mechanism), json_name=JSON_NAME, data=mechanism,
                  plots=write_analysis_plots, echo=False)
-    print(report.to_text())
-    print(f"\ncollection {t_collect:.0f} s ({len(df)} trials), evaluation {t_eval:.0f} s; "
-          f"outputs in {out} (the mechanism analysis in {out / TEXT_NAME})")
-    return data
-
-
-def configure_reproduce(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output directory (default ./reproduce of the current directory; ./reproduce-quick "
-                             "with --quick)")
-    parser.add_argument("--trials", type=int, default=None, help="trials per object and condition (default 20; "
-                                                                 "12 with --quick)")
-    parser.add_argument("--quick", action="store_true", help="a small, fast version (10 objects)")
-    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-progress", action="store_true")
-    from workbench.objects.catalog import add_catalog_argument
-    from workbench.protocol.settings import add_config_argument
-
-    add_catalog_argument(parser)
-    add_config_argument(parser)
-
-
-def run_reproduce(args: argparse.Namespace) -> int:
-    trials = args.trials if args.trials is not None else (12 if args.quick else 20)
-    out = args.out or paths.default_reproduce_dir(quick=args.quick)
-    from workbench.protocol.settings import trial_config
-
-    reproduce(out=out, trials=trials, quick=args.quick, workers=args.workers, seed=args.seed,
-              progress=not args.no_progress, config=trial_config(args), catalog=args.catalog)
-    return 0
+    return Reproduction(report=report, data=data, out=out)
