@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import operator
 import zlib
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -103,3 +104,51 @@ def trial_seed(seed: int, object_key: str, trial_index: int, *, domain: str = "e
         raise ConfigError.out_of_range("domain", domain, f"one of {', '.join(SEED_DOMAINS)}")
     entropy = [seed, zlib.crc32(domain.encode("utf-8")), zlib.crc32(str(object_key).encode("utf-8")), trial_index]
     return int(np.random.SeedSequence(entropy).generate_state(1, dtype=np.uint32)[0])
+
+
+#: The fingertips an episode's seed gives a sensing stream and a viewing stream each (`episode_streams`), in the
+#: environment's fingertip order (thumb, index, middle, ring, little).
+EPISODE_FINGERTIPS = 5
+
+
+@dataclass(frozen=True)
+class EpisodeStreams:
+    """The independent generators one episode draws from (`episode_streams`).
+
+    Attributes:
+        placement: the operator's placement (child 0 of the seed's `SeedSequence`).
+        sensing: each fingertip's sensor noise for the reads the robot decides on (children 1-5), a tuple of
+            EPISODE_FINGERTIPS generators in fingertip order.
+        encoders: the encoders' noise (child 6).
+        viewing: each fingertip's noise for reads made only for a recording or a viewer (children 7-11), so that
+            watching an episode never changes its draws; fingertip order.
+    """
+
+    placement: np.random.Generator
+    sensing: tuple[np.random.Generator, ...]
+    encoders: np.random.Generator
+    viewing: tuple[np.random.Generator, ...]
+
+
+def episode_streams(seed: int) -> EpisodeStreams:
+    """The generators of the episode `HandEnv.reset(seed=seed)` runs: one seed, independent streams.
+
+    numpy `SeedSequence(seed).spawn(12)`, one `default_rng` per child. Children are appended, never reordered:
+    spawn(n) begins with the children of spawn(m < n), so a stream added later leaves the others' draws as
+    they were.
+
+    Args:
+        seed: the episode's seed (`check_seed`).
+
+    Returns:
+        The episode's streams.
+
+    Raises:
+        ConfigError: a seed outside [0, 2^32 - 1].
+    """
+    seqs = np.random.SeedSequence(check_seed(seed)).spawn(2 + 2 * EPISODE_FINGERTIPS)
+    n = EPISODE_FINGERTIPS
+    return EpisodeStreams(placement=np.random.default_rng(seqs[0]),
+                          sensing=tuple(np.random.default_rng(s) for s in seqs[1:1 + n]),
+                          encoders=np.random.default_rng(seqs[1 + n]),
+                          viewing=tuple(np.random.default_rng(s) for s in seqs[2 + n:2 + 2 * n]))
