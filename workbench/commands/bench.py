@@ -1,180 +1,204 @@
-"""`workbench bench`: speed figures, printed (never asserted in tests).
+"""`workbench bench`: speed figures, printed (never asserted in tests). The measurements are
+`workbench.benchmarks`'; this module picks the sections (`--only`) and prints one line per figure.
 
-- physics: simulated seconds per wall second of the hand holding an object (one process);
-- tactile model: wall time of one fingertip read (contacts, object pose, the SDF at the cover's sample points,
-  blur -> 12 taxel counts with imperfections);
+Sections run by default (about 1-2 min):
+
+- physics: simulated seconds per wall second of the hand holding an object (one process), and the tactile model:
+  wall time of one fingertip read (contacts, object pose, the SDF at the cover's sample points, blur -> 12 taxel
+  counts with imperfections);
 - trial: wall time of one default trial, its CPU time (less sensitive to other load on the machine), and the share
-  of it spent outside `stepSimulation`;
-- bare-stepping floor: the same episode's stepSimulation calls with its recorded commands replayed
-  (`HandEnv.replay`), beside the full trial, and their ratio;
+  of it spent outside `stepSimulation`; the bare-stepping floor: the same episode's stepSimulation calls with its
+  recorded commands replayed (`HandEnv.replay`), beside the full trial, and their ratio;
 - throughput: trials per second with one worker and with all workers, and the projected collection time of the
   default `workbench reproduce` (30 objects x 20 trials x 2 conditions), and the part of it that is the floor's
   stepSimulation alone (what no code outside the solver can take away at this physics step);
 - evaluation: wall time of the whole evaluation of a paper-sized dataset (the given `--dataset`, else
-  `./reproduce/dataset.parquet` of the current directory if it exists, else a paper-sized table resampled from
-  the bench's own trials).
+  `./reproduce/dataset.parquet` of the current directory if it exists, else a paper-sized synthetic table).
+
+Sections run when named in `--only`:
+
+- breakdown: where a trial's wall time goes (stepSimulation, the motor model, the senses and the taxels, the
+  presentation and its search, the foam update, the rest), one trial per object and condition, seed 1;
+- solver: one physics step of a held pinch under the solver's settings (iterations, residual threshold), and
+  without contacts;
+- motor: the motor model (`Hand.apply`, before every physics step) per call;
+- presentation: the operator's presentation (`HandEnv.reset`) per object, CPU time and the PyBullet queries it
+  makes;
+- tactile: one fingertip read per object (the meshed objects' GridSDF against the tennis ball's sphere);
+- sdf: the signed-distance query of one read's cover points per object;
+- gridsdf: the meshed objects' GridSDF build beside trimesh's signed distance on the same grid;
+- evaluation-jobs: the evaluation in process and on `--workers` processes, and whether the reports are equal.
+
+`--objects` replaces every per-object section's objects; `--scale` multiplies every section's counts (trials,
+steps, reads, calls, curve repeats; at least 1 each), so that `--scale 0.01` checks that every section runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import tempfile
-import time
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+from workbench.benchmarks.breakdown import LABELS, bench_breakdown
+from workbench.benchmarks.calls import (PRESENTATION_OBJECTS, SOLVER_OBJECTS, bench_motor_model, bench_presentation,
+                                        bench_solver)
+from workbench.benchmarks.evaluation import bench_evaluation, evaluation_table
+from workbench.benchmarks.meshes import MESH_OBJECTS, bench_grid_build, bench_sdf_query
+from workbench.benchmarks.trials import BENCH_OBJECTS, bench_parallel, bench_physics, bench_trials
 
-from workbench.core import paths
+__all__ = ["BENCH_OBJECTS", "DEFAULT_SECTIONS", "SECTIONS", "bench_parallel", "bench_physics", "bench_trials",
+           "configure", "run"]
 
-BENCH_OBJECTS = ("tennis_ball", "tomato_soup_can", "sponge", "golf_ball", "plush_toy", "rubiks_cube")
-
-
-def bench_physics(seconds: float = 4.0, *, object_key: str = "tennis_ball") -> dict:
-    """Hold an object (the tennis ball) through a benchmark trial's stabilize phase, then time free physics steps
-    and fingertip reads."""
-    from workbench.sim.env import HandEnv
-    from workbench.protocol.trial import ScriptedProtocol
-
-    with HandEnv() as env:
-        ScriptedProtocol(env, "benchmark", stop_after="stabilize").run(object_key, 0)
-        w = env.world
-        n = int(seconds / w.config.physics.time_step_s)
-        t0 = time.perf_counter()
-        w.step(n)
-        wall = time.perf_counter() - t0
-        ft = w.fingertips["thumb"]
-        rng = env.noise_rng["thumb"]  # with the trial's Generator: imperfections and noise included
-        reps = 2000
-        t1, c1 = time.perf_counter(), time.process_time()
-        for _ in range(reps):
-            ft.read(w.object_body, rng)
-        tactile_s = (time.perf_counter() - t1) / reps
-        tactile_cpu_s = (time.process_time() - c1) / reps  # CPU time: less sensitive to a shared machine's load
-        control_period = env.dt_ctrl_s
-        return {"sim_per_wall": seconds / wall, "steps_per_s": n / wall, "tactile_read_us": tactile_s * 1e6,
-                "tactile_read_cpu_us": tactile_cpu_s * 1e6,
-                "tactile_per_physics_step_us": 2 * tactile_s * 1e6 * w.config.physics.time_step_s / control_period}
+DEFAULT_SECTIONS = ("physics", "trial", "throughput", "evaluation")
+SECTIONS = DEFAULT_SECTIONS + ("breakdown", "solver", "motor", "presentation", "tactile", "sdf", "gridsdf",
+                               "evaluation-jobs")
+#: The default reproduce collection: 30 objects x 20 trials x 2 conditions.
+REPRODUCE_TRIALS = 1200
 
 
-def bench_trials(n_per_object: int = 2) -> tuple[dict, list]:
-    """Default trials in one reused environment, each followed by its bare-stepping floor: the same episode
-    reset again and its recorded commands replayed (`HandEnv.replay`: the same stepSimulation calls, the motor
-    model before each, the foam's stiffness update per tick; no sensing, no control). A replay that does not end
-    where the trial did (the object's position, bit for bit) is counted in `replay_mismatches`."""
-    from workbench.sim.env import HandEnv
-    from workbench.protocol.trial import run_trial
-
-    results, cpu, floors, floor_steps, mismatches = [], [], [], [], 0
-    t0 = time.perf_counter()
-    trial_wall = 0.0
-    with HandEnv() as env:
-        for key in BENCH_OBJECTS:
-            for cond in ("stabilized", "benchmark"):
-                for seed in range(n_per_object):
-                    env.command_log = []
-                    c0, w0 = time.process_time(), time.perf_counter()
-                    results.append(run_trial(key, cond, seed, env=env))
-                    cpu.append(time.process_time() - c0)
-                    trial_wall += time.perf_counter() - w0
-                    log, env.command_log = env.command_log, None
-                    end = env.object_position_m()
-                    env.reset(object_key=key, seed=seed, observe=False)
-                    step0, f0 = env.world.step_wall_s, time.perf_counter()
-                    env.replay(log)
-                    floors.append(time.perf_counter() - f0)
-                    floor_steps.append(env.world.step_wall_s - step0)
-                    mismatches += int(not np.array_equal(end, env.object_position_m()))
-    wall = time.perf_counter() - t0
-    walls = np.array([r.wall_time_s for r in results])
-    outside = np.array([1 - r.step_time_s / r.wall_time_s for r in results])
-    sims = np.array([r.sim_time_s for r in results])
-    return {"n": len(results), "trial_wall_mean_s": float(walls.mean()), "trial_wall_max_s": float(walls.max()),
-            "trial_cpu_mean_s": float(np.mean(cpu)),
-            "trial_sim_mean_s": float(sims.mean()), "outside_step_share": float(outside.mean()),
-            "floor_mean_s": float(np.mean(floors)), "floor_step_share": float(np.sum(floor_steps) / np.sum(floors)),
-            "trial_over_floor": float(walls.sum() / np.sum(floors)), "replay_mismatches": mismatches,
-            "trials_per_s_1": len(results) / trial_wall, "bench_wall_s": wall,
-            "ok_share": float(np.mean([r.ok for r in results]))}, results
-
-
-def bench_parallel(workers: int, n_trials: int) -> float:
-    from workbench.data.dataset import collect
-
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        collect(objects=",".join(BENCH_OBJECTS), trials=max(1, n_trials // (2 * len(BENCH_OBJECTS))),
-                conditions=["stabilized", "benchmark"], out=Path(tmp) / "b.parquet", workers=workers,
-                progress=False, seed=123)
-        wall = time.perf_counter() - t0
-    return 2 * len(BENCH_OBJECTS) * max(1, n_trials // (2 * len(BENCH_OBJECTS))) / wall
-
-
-def _evaluation_table(dataset: Path | None, results: list) -> tuple[pd.DataFrame, str]:
-    from workbench.data.dataset import read_dataset
-    from workbench.objects.catalog import load_catalog
-
-    if dataset is None and (paths.default_reproduce_dir() / "dataset.parquet").exists():
-        dataset = paths.default_reproduce_dir() / "dataset.parquet"
-    if dataset is not None:
-        return read_dataset(dataset), str(dataset)
-    # A paper-sized table (30 objects x 20 trials x 2 conditions) resampled from the bench's own ok trials,
-    # with per-object offsets so classes differ: the evaluation's cost depends on the table's size only.
-    rng = np.random.default_rng(0)
-    ok = [r for r in results if r.ok]
-    base = np.array([r.feature_vector() for r in ok])
-    catalog = load_catalog()
-    rows = []
-    from workbench.protocol.features import FEATURE_COLUMNS
-    for k, spec in enumerate(catalog):
-        offset = rng.normal(0, base.std(axis=0) + 1e-3)
-        for cond in ("stabilized", "benchmark"):
-            for t in range(20):
-                x = base[rng.integers(len(base))] + offset + rng.normal(0, 0.3 * (base.std(axis=0) + 1e-3))
-                rows.append({"object": spec.key, "source": spec.source, "condition": cond, "trial": t, "seed": t,
-                             "status": "ok", **dict(zip(FEATURE_COLUMNS, x))})
-    return pd.DataFrame(rows), "a paper-sized table resampled from the bench's trials"
+def _sections(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    unknown = [s for s in names if s not in SECTIONS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown section {', '.join(map(repr, unknown)) or '(none)'}; "
+                                         f"known: {', '.join(SECTIONS)}")
+    return names
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--only", type=_sections, default=list(DEFAULT_SECTIONS), metavar="SECTIONS",
+                        help=f"comma-separated sections (default {','.join(DEFAULT_SECTIONS)}; also: "
+                             f"{', '.join(s for s in SECTIONS if s not in DEFAULT_SECTIONS)})")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--objects", default=None, help="comma-separated objects of every per-object section "
+                                                        "(default: each section's own)")
+    parser.add_argument("--scale", type=float, default=1.0,
+                        help="multiplies every section's counts (trials, steps, reads, repeats; at least 1 each)")
     parser.add_argument("--dataset", type=Path, default=None, help="dataset to time the evaluation on")
-    parser.add_argument("--skip-evaluation", action="store_true")
+    parser.add_argument("--skip-evaluation", action="store_true", help="leave the evaluation sections out")
+
+
+class _Bench:
+    """One run's arguments and the figures that later sections reuse (the trials' for the throughput)."""
+
+    def __init__(self, args: argparse.Namespace):
+        self.args = args
+        self._trials: dict | None = None
+
+    def count(self, base: float) -> int:
+        return max(1, round(base * self.args.scale))
+
+    def objects(self, default) -> list[str]:
+        return self.args.objects.split(",") if self.args.objects else list(default)
+
+    def trials(self) -> dict:
+        if self._trials is None:
+            self._trials, _ = bench_trials(self.count(2), objects=self.objects(BENCH_OBJECTS))
+        return self._trials
+
+    def physics(self) -> None:
+        key = self.objects(["tennis_ball"])[0]
+        ph = bench_physics(4.0 * self.args.scale, object_key=key, reads=self.count(2000))
+        print(f"physics: {ph['sim_per_wall']:.1f} simulated s per wall s ({ph['steps_per_s']:.0f} steps/s), "
+              f"hand + {key.replace('_', ' ')} held in a pinch, one process")
+        print(f"tactile model: {ph['tactile_read_us']:.0f} us per fingertip read ({ph['tactile_read_cpu_us']:.0f} us "
+              f"CPU); {ph['tactile_per_physics_step_us']:.1f} us per physics step (thumb + middle read once per 20 ms "
+              f"control period)")
+
+    def trial(self) -> None:
+        tr = self.trials()
+        print(f"trial: {tr['trial_wall_mean_s']:.2f} s wall on average (max {tr['trial_wall_max_s']:.2f} s) for "
+              f"{tr['trial_sim_mean_s']:.1f} s simulated, over {tr['n']} trials of {tr['n_objects']} objects x 2 "
+              f"conditions; {100 * tr['outside_step_share']:.0f} % of a trial's wall time outside stepSimulation; "
+              f"{100 * tr['ok_share']:.0f} % ok; {tr['trial_cpu_mean_s']:.2f} s CPU per trial (the figure to compare "
+              f"on a shared machine)")
+        print(f"bare-stepping floor: {tr['floor_mean_s']:.2f} s wall per trial for the same stepSimulation calls with "
+              f"the recorded commands replayed ({100 * tr['floor_step_share']:.0f} % of it inside stepSimulation, the "
+              f"rest the motor model and the foam update); full trial / floor = {tr['trial_over_floor']:.2f}; "
+              f"{tr['replay_mismatches']} of {tr['n']} replays did not end bit-identical to their trial")
+
+    def throughput(self) -> None:
+        tr, workers = self.trials(), self.args.workers
+        rate1 = tr["trials_per_s_1"]
+        objects = self.objects(BENCH_OBJECTS)
+        rate_n = bench_parallel(workers, self.count(4 * workers * len(objects)), objects=objects) \
+            if workers > 1 else rate1
+        print(f"throughput: {rate1:.2f} trials/s with 1 worker, {rate_n:.2f} trials/s with {workers} workers")
+        # what no code outside the solver can take away: the floor's stepSimulation time, on every worker at once
+        stepping_s = tr["floor_mean_s"] * tr["floor_step_share"]
+        print(f"default reproduce collection ({REPRODUCE_TRIALS} trials): {REPRODUCE_TRIALS / rate_n / 60:.1f} min "
+              f"projected, of which at least {REPRODUCE_TRIALS * stepping_s / workers / 60:.1f} min is stepSimulation "
+              f"({stepping_s:.2f} s per trial on {workers} workers)")
+
+    def evaluation(self) -> None:
+        table, what = evaluation_table(self.args.dataset)
+        repeats = self.count(10)
+        wall, _ = bench_evaluation(table, n_jobs=self.args.workers, curve_repeats=repeats)
+        print(f"evaluation: {wall:.1f} s for the whole evaluation (Tables I and II, comparison, curve with {repeats} "
+              f"repeats) of {len(table)} rows ({what})")
+
+    def evaluation_jobs(self) -> None:
+        table, what = evaluation_table(self.args.dataset)
+        repeats, workers = self.count(10), self.args.workers
+        serial, a = bench_evaluation(table, n_jobs=1, curve_repeats=repeats)
+        parallel, b = bench_evaluation(table, n_jobs=workers, curve_repeats=repeats)
+        print(f"evaluation-jobs: {serial:.1f} s in process, {parallel:.1f} s on {workers} workers, for the whole "
+              f"evaluation (curve with {repeats} repeats) of {len(table)} rows ({what}); "
+              + ("the same report" if a == b else "THE REPORTS DIFFER"))
+
+    def breakdown(self) -> None:
+        b = bench_breakdown(objects=self.objects(BENCH_OBJECTS))
+        n, wall = b["n"], b["wall_s"]
+        print(f"breakdown: {n} trials, {1e3 * wall / n:.0f} ms wall per trial")
+        for label, nested in LABELS:
+            seconds, calls = b["spent_s"][label], b["calls"][label]
+            name = f"  of which {label}" if nested else label
+            print(f"  {name:44s} {1e3 * seconds / n:7.1f} ms per trial ({100 * seconds / wall:4.1f} %), "
+                  f"{calls / n:6.0f} calls of {1e6 * seconds / max(calls, 1):7.1f} us")
+        print(f"  {'the rest (protocol, controllers, checks)':44s} {1e3 * b['rest_s'] / n:7.1f} ms per trial "
+              f"({100 * b['rest_s'] / wall:4.1f} %)")
+
+    def solver(self) -> None:
+        for key in self.objects(SOLVER_OBJECTS):
+            s = bench_solver(key, steps=self.count(500))
+            print(f"solver, {key} ({s['contacts']} contact points): "
+                  + "; ".join(f"{name} {us:.0f} us" for name, us in s["step_us"].items())
+                  + f"; no contacts ({s['contacts_left']} left) {s['no_contact_step_us']:.0f} us per step")
+
+    def motor(self) -> None:
+        calls = self.count(5000)
+        m = bench_motor_model(calls=calls)
+        print(f"motor model: {m['apply_us']:.2f} us per Hand.apply call (best of 5 x {calls:,}, tennis ball held)")
+
+    def presentation(self) -> None:
+        trials = self.count(10)
+        rows = bench_presentation(objects=self.objects(PRESENTATION_OBJECTS), trials=trials)
+        for key, r in rows.items():
+            print(f"presentation, {key}: {r['cpu_ms']:.1f} ms CPU per presentation, {r['getClosestPoints']:.0f} "
+                  f"closest-point queries, {r['resetJointState']:.0f} joint resets ({trials} per object, seed 0)")
+
+    def tactile(self) -> None:
+        for key in self.objects(("tennis_ball",) + MESH_OBJECTS):
+            r = bench_physics(seconds=0.5, object_key=key, reads=self.count(2000))
+            print(f"tactile read, {key}: {r['tactile_read_us']:.0f} us wall per fingertip read "
+                  f"({r['tactile_read_cpu_us']:.0f} us CPU)")
+
+    def sdf(self) -> None:
+        for key in self.objects(("tennis_ball",) + MESH_OBJECTS):
+            r = bench_sdf_query(key, calls=self.count(20000))
+            print(f"sdf query, {key}: {r['query_cpu_us']:.1f} us CPU per query of a read's {r['points']} cover points")
+
+    def gridsdf(self) -> None:
+        for key in self.objects(MESH_OBJECTS):
+            r = bench_grid_build(key, trimesh_points=self.count(5000))
+            print(f"grid sdf, {key}: {r['triangles']} triangles, {r['nodes']} nodes, built in {r['build_s']:.1f} s; "
+                  f"trimesh's signed distance on the whole grid {r['trimesh_s']:.0f} s (extrapolated)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from workbench.learning.experiments import evaluate
-
+    sections = [s for s in args.only if not (args.skip_evaluation and s.startswith("evaluation"))]
+    bench = _Bench(args)
     print("tactile workbench bench (wall times on this machine)")
-    ph = bench_physics()
-    print(f"physics: {ph['sim_per_wall']:.1f} simulated s per wall s ({ph['steps_per_s']:.0f} steps/s), "
-          f"hand + tennis ball held in a pinch, one process")
-    print(f"tactile model: {ph['tactile_read_us']:.0f} us per fingertip read ({ph['tactile_read_cpu_us']:.0f} us CPU); "
-          f"{ph['tactile_per_physics_step_us']:.1f} us per physics step (thumb + middle read once per 20 ms control "
-          f"period)")
-    tr, results = bench_trials()
-    print(f"trial: {tr['trial_wall_mean_s']:.2f} s wall on average (max {tr['trial_wall_max_s']:.2f} s) for "
-          f"{tr['trial_sim_mean_s']:.1f} s simulated, over {tr['n']} trials of {len(BENCH_OBJECTS)} objects x 2 "
-          f"conditions; {100 * tr['outside_step_share']:.0f} % of a trial's wall time outside stepSimulation; "
-          f"{100 * tr['ok_share']:.0f} % ok; {tr['trial_cpu_mean_s']:.2f} s CPU per trial (the figure to compare on a "
-          f"shared machine)")
-    print(f"bare-stepping floor: {tr['floor_mean_s']:.2f} s wall per trial for the same stepSimulation calls with "
-          f"the recorded commands replayed ({100 * tr['floor_step_share']:.0f} % of it inside stepSimulation, the "
-          f"rest the motor model and the foam update); full trial / floor = {tr['trial_over_floor']:.2f}; "
-          f"{tr['replay_mismatches']} of {tr['n']} replays did not end bit-identical to their trial")
-    rate1 = tr["trials_per_s_1"]
-    rate_n = bench_parallel(args.workers, 4 * args.workers * len(BENCH_OBJECTS)) if args.workers > 1 else rate1
-    print(f"throughput: {rate1:.2f} trials/s with 1 worker, {rate_n:.2f} trials/s with {args.workers} workers")
-    # what no code outside the solver can take away: the floor's stepSimulation time, on every worker at once
-    stepping_s = tr["floor_mean_s"] * tr["floor_step_share"]
-    print(f"default reproduce collection (1200 trials): {1200 / rate_n / 60:.1f} min projected, of which at least "
-          f"{1200 * stepping_s / args.workers / 60:.1f} min is stepSimulation ({stepping_s:.2f} s per trial on "
-          f"{args.workers} workers)")
-    if not args.skip_evaluation:
-        df, what = _evaluation_table(args.dataset, results)
-        t0 = time.perf_counter()
-        evaluate(df, seed=0, curve_repeats=10, n_jobs=args.workers)
-        print(f"evaluation: {time.perf_counter() - t0:.1f} s for the whole evaluation (Tables I and II, comparison,"
-              f" curve with 10 repeats) of {len(df)} rows ({what})")
+    for name in sections:
+        getattr(bench, name.replace("-", "_"))()
     return 0
