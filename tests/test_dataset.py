@@ -213,6 +213,26 @@ def test_demonstrate_uses_the_demonstration_domain(monkeypatch, tmp_path):
                     trial_seed(0, "apple", 1, domain="demonstration")]
 
 
+def test_the_seeds_live_in_core_and_the_dataset_keeps_their_names():
+    from workbench.core import seeds
+
+    assert dataset.trial_seed is seeds.trial_seed and dataset.SEED_DOMAINS is seeds.SEED_DOMAINS
+
+
+def test_the_runner_pickles_and_runs_a_task_as_the_trial_function_would():
+    import pickle
+
+    from workbench.data.backends import TrialRunner, TrialTask
+
+    runner = TrialRunner(fake_trial, config=FakeConfig(gain=2.0), record_series=True)
+    copy = pickle.loads(pickle.dumps(runner))
+    assert copy == runner and copy.trial_fn is fake_trial
+    task = TrialTask(object_key="apple", condition="benchmark", trial=0, seed=trial_seed(0, "apple", 0))
+    got, want = copy(task), fake_trial("apple", "benchmark", task.seed, config=FakeConfig(gain=2.0), record_series=True)
+    assert got.to_row() == want.to_row()
+    assert (got.series is None and want.series is None) or got.series.equals(want.series)
+
+
 def test_trial_seed_rejects_bad_input():
     with pytest.raises(ConfigError, match=r"seed=-1.*whole number in \[0, 4294967295\]"):
         trial_seed(-1, "apple", 0)
@@ -287,7 +307,7 @@ def test_serial_parallel_and_resumed_are_identical(tmp_path, keys):
     assert not list(parts.glob(".*.tmp"))
 
     # Resuming a finished collection runs nothing and rewrites the same table.
-    again, stats = dataset._collect(
+    again, stats = dataset.collect_with_stats(
         objects=keys, trials=4, conditions=CONDITIONS, out=tmp_path / "resumed" / "d.parquet", workers=2, seed=0,
         backend="local", address=None, csv=False, series=False, config=None, progress=False,
         trial_fn=fake_trial, clean_parts=False, catalog=None,

@@ -26,8 +26,8 @@ def test_exp_and_log_are_the_c_librarys_element_by_element_and_keep_the_shape():
 @pytest.mark.skipif(not workbench._pins_blas_kernels(), reason="OpenBLAS's kernels are pinned only on x86-64 CPUs with AVX2 and FMA")
 def test_importing_workbench_before_numpy_pins_openblas_kernels_and_after_it_does_not():
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
-    probe = ("import sys, os; {imports}; from workbench.data.dataset import _blas_kernels; "
-             "print(os.environ.get('OPENBLAS_CORETYPE'), _blas_kernels())")
+    probe = ("import sys, os; {imports}; from workbench.data.provenance import blas_kernels; "
+             "print(os.environ.get('OPENBLAS_CORETYPE'), blas_kernels())")
     first = subprocess.run([sys.executable, "-c", probe.format(imports="import workbench, numpy")], env=env,
                            capture_output=True, text=True, check=True).stdout.split()
     assert first == [workbench.BLAS_CORETYPE, workbench.BLAS_CORETYPE]
@@ -35,5 +35,5 @@ def test_importing_workbench_before_numpy_pins_openblas_kernels_and_after_it_doe
                           capture_output=True, text=True, check=True).stdout.split()
     assert late[0] == "None"  # numpy was loaded first: its BLAS keeps the CPU's own kernels
     # and the test session itself runs pinned (conftest imports workbench first)
-    from workbench.data.dataset import _blas_kernels
-    assert _blas_kernels() == workbench.BLAS_CORETYPE
+    from workbench.data.provenance import blas_kernels
+    assert blas_kernels() == workbench.BLAS_CORETYPE

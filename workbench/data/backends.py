@@ -1,14 +1,15 @@
 """Execution backends for batch collection: run trial tasks and yield their results as they finish.
 
-Every backend runs the same trial function (`workbench.protocol.trial.run_trial` or a plug-in with its signature)
-on the same tasks and yields `(task, result)` pairs in completion order; the caller (`workbench.data.dataset`)
-persists each pair as it arrives, so the order of completion never shows in the dataset.
+Every backend runs the same `TrialRunner` (the trial function, `workbench.protocol.trial.run_trial` or a plug-in
+with its signature, and the config and recording option every trial of the collection gets) on the same tasks and
+yields `(task, result)` pairs in completion order; the caller (`workbench.data.dataset`) persists each pair as it
+arrives, so the order of completion never shows in the dataset.
 
 - `serial`: in the calling process, one trial after the other (used for one worker).
 - `processes`: a pool of worker processes started with the "spawn" context (a fresh interpreter each, so no
   PyBullet state is inherited by fork); each task calls the trial function, which owns its PyBullet client.
   A worker whose parent dies (`kill -9` of the collector) exits by itself instead of lingering.
-- `ray`: the trial function as Ray tasks, on an existing cluster (`address`) or a local instance. Ray is an
+- `ray`: the runner as Ray tasks, on an existing cluster (`address`) or a local instance. Ray is an
   optional dependency (`pip install 'tactile-workbench[ray]'`), imported only here and only when asked for.
 
 Only the driver writes files; workers return results. A failure of the trial function itself (an exception
@@ -46,7 +47,7 @@ class TrialTask:
         object_key: catalog key of the object.
         condition: "stabilized" or "benchmark".
         trial: the trial's index for this object (0-based).
-        seed: the trial's seed (`workbench.data.dataset.trial_seed`).
+        seed: the trial's seed (`workbench.core.seeds.trial_seed`).
     """
 
     object_key: str
@@ -63,19 +64,31 @@ class TrialTask:
         return f"object={self.object_key!r} condition={self.condition!r} trial={self.trial} seed={self.seed}"
 
 
-def execute_task(trial_fn: TrialFunction, task: TrialTask, config: Any, record_series: bool) -> TrialResult:
-    """Run one task with the trial function (the unit of work of every backend).
+@dataclass(frozen=True)
+class TrialRunner:
+    """The unit of work of every backend: the trial function with what every trial of a collection is passed.
 
-    Args:
+    Picklable (a frozen dataclass of picklable fields), so one runner travels to worker processes and Ray tasks.
+
+    Attributes:
         trial_fn: the trial function (must be importable by name for the process and Ray backends).
-        task: what to run.
-        config: the trial configuration passed through as `config=` (None: the function's default).
-        record_series: passed through as `record_series=`.
-
-    Returns:
-        The trial function's result.
+        config: the trial configuration passed as `config=` (None: the function's default).
+        record_series: passed as `record_series=`.
     """
-    return trial_fn(task.object_key, task.condition, task.seed, config=config, record_series=record_series)
+
+    trial_fn: TrialFunction
+    config: Any = None
+    record_series: bool = False
+
+    def __call__(self, task: TrialTask) -> TrialResult:
+        """Run one task; returns the trial function's result."""
+        return self.trial_fn(task.object_key, task.condition, task.seed, config=self.config,
+                             record_series=self.record_series)
+
+
+def _run(runner: TrialRunner, task: TrialTask) -> TrialResult:
+    """`runner(task)`, as a module-level function (what Ray makes a remote function of)."""
+    return runner(task)
 
 
 def _note(exc: BaseException, task: TrialTask) -> BaseException:
@@ -83,23 +96,19 @@ def _note(exc: BaseException, task: TrialTask) -> BaseException:
     return exc
 
 
-def iter_serial(
-    tasks: Sequence[TrialTask], *, trial_fn: TrialFunction, config: Any, record_series: bool
-) -> Iterator[tuple[TrialTask, TrialResult]]:
+def iter_serial(tasks: Sequence[TrialTask], runner: TrialRunner) -> Iterator[tuple[TrialTask, TrialResult]]:
     """Run the tasks one after the other in this process.
 
     Args:
         tasks: the tasks, in the order to run them.
-        trial_fn: the trial function.
-        config: passed to every trial as `config=`.
-        record_series: passed to every trial as `record_series=`.
+        runner: runs one task.
 
     Yields:
         `(task, result)` in task order.
     """
     for task in tasks:
         try:
-            result = execute_task(trial_fn, task, config, record_series)
+            result = runner(task)
         except Exception as exc:
             raise _note(exc, task)
         yield task, result
@@ -122,7 +131,7 @@ def _watch_parent(parent_pid: int) -> None:
 
 
 def iter_processes(
-    tasks: Sequence[TrialTask], *, trial_fn: TrialFunction, config: Any, record_series: bool, workers: int
+    tasks: Sequence[TrialTask], runner: TrialRunner, *, workers: int
 ) -> Iterator[tuple[TrialTask, TrialResult]]:
     """Run the tasks on a pool of spawned worker processes, one task per trial.
 
@@ -131,9 +140,8 @@ def iter_processes(
 
     Args:
         tasks: the tasks, in the order to submit them.
-        trial_fn: the trial function; must be picklable by reference (a module-level function).
-        config: passed to every trial as `config=` (pickled once per task).
-        record_series: passed to every trial as `record_series=`.
+        runner: runs one task (pickled once per task: its trial function must be picklable by reference, a
+            module-level function).
         workers: the number of worker processes (>= 1).
 
     Yields:
@@ -151,7 +159,7 @@ def iter_processes(
         initargs=(os.getpid(),),
     )
     try:
-        futures = {executor.submit(execute_task, trial_fn, task, config, record_series): task for task in tasks}
+        futures = {executor.submit(runner, task): task for task in tasks}
         for future in cf.as_completed(futures):
             task = futures[future]
             try:
@@ -180,13 +188,7 @@ def _import_ray() -> Any:
 
 
 def iter_ray(
-    tasks: Sequence[TrialTask],
-    *,
-    trial_fn: TrialFunction,
-    config: Any,
-    record_series: bool,
-    workers: int,
-    address: str | None = None,
+    tasks: Sequence[TrialTask], runner: TrialRunner, *, workers: int, address: str | None = None
 ) -> Iterator[tuple[TrialTask, TrialResult]]:
     """Run the tasks as Ray tasks (one CPU each) and yield results as they arrive (`ray.wait`).
 
@@ -197,9 +199,7 @@ def iter_ray(
 
     Args:
         tasks: the tasks, in the order to submit them.
-        trial_fn: the trial function.
-        config: passed to every trial as `config=` (put in the object store once).
-        record_series: passed to every trial as `record_series=`.
+        runner: runs one task (put in the object store once).
         workers: CPUs of the local instance (ignored when joining a cluster).
         address: a Ray cluster address ("auto", "ray://host:10001", "host:6379"), or None for a local instance.
 
@@ -218,9 +218,9 @@ def iter_ray(
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     pending: dict[Any, TrialTask] = {}
     try:
-        remote = ray.remote(num_cpus=1)(execute_task)
-        config_ref = ray.put(config)
-        pending = {remote.remote(trial_fn, task, config_ref, record_series): task for task in tasks}
+        remote = ray.remote(num_cpus=1)(_run)
+        runner_ref = ray.put(runner)
+        pending = {remote.remote(runner_ref, task): task for task in tasks}
         while pending:
             ready, rest = ray.wait(list(pending), num_returns=1)
             if rest:
@@ -244,22 +244,13 @@ def iter_ray(
 
 
 def run_tasks(
-    tasks: Sequence[TrialTask],
-    *,
-    trial_fn: TrialFunction,
-    config: Any,
-    record_series: bool,
-    backend: str,
-    workers: int,
-    address: str | None = None,
+    tasks: Sequence[TrialTask], runner: TrialRunner, *, backend: str, workers: int, address: str | None = None
 ) -> Iterator[tuple[TrialTask, TrialResult]]:
     """Dispatch to a backend: "local" with one worker runs in-process, with more a spawned pool; "ray" on Ray.
 
     Args:
         tasks: the tasks, in the order to submit them.
-        trial_fn: the trial function.
-        config: passed to every trial as `config=`.
-        record_series: passed to every trial as `record_series=`.
+        runner: runs one task.
         backend: "local" or "ray".
         workers: the number of worker processes (local) or CPUs of a local Ray instance.
         address: Ray cluster address (ray only).
@@ -273,11 +264,9 @@ def run_tasks(
     if not tasks:
         return iter(())
     if backend == "ray":
-        return iter_ray(
-            tasks, trial_fn=trial_fn, config=config, record_series=record_series, workers=workers, address=address
-        )
+        return iter_ray(tasks, runner, workers=workers, address=address)
     if backend != "local":
         raise ConfigError.out_of_range("backend", backend, f"one of {', '.join(BACKENDS)}")
     if workers == 1:
-        return iter_serial(tasks, trial_fn=trial_fn, config=config, record_series=record_series)
-    return iter_processes(tasks, trial_fn=trial_fn, config=config, record_series=record_series, workers=workers)
+        return iter_serial(tasks, runner)
+    return iter_processes(tasks, runner, workers=workers)

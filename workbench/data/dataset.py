@@ -14,48 +14,41 @@ Files, for `out = runs/x.parquet`:
   `manifest.json` with the settings that determine results. Rerunning the same request resumes from it;
   asking for more trials or objects extends it; different result-determining settings are refused.
 
-Seeds are derived per (seed, object, trial), not per condition: trial i of an object gets the same operator
-placement under both conditions (the trials ok in both are the pairs of McNemar's test in
-`workbench.learning.experiments`). A domain tag keeps the stable-grasp demonstrations' placements apart from these.
+Seeds are derived per (seed, object, trial), not per condition (`workbench.core.seeds.trial_seed`): trial i of an
+object gets the same operator placement under both conditions (the trials ok in both are the pairs of McNemar's test
+in `workbench.learning.experiments`). A domain tag keeps the stable-grasp demonstrations' placements apart from these.
 
-The schema and the readers are in `workbench.data.schema`, the parts and the manifest in `workbench.data.parts`; the names
-the README's Python API uses (`collect`, `read_dataset`) and the schema's public names are importable from here.
+The schema and the readers are in `workbench.data.schema`, the parts and the manifest in `workbench.data.parts`, what
+the manifest records in `workbench.data.provenance`; the names the README's Python API uses (`collect`,
+`read_dataset`), the schema's public names and `trial_seed` are importable from here. `workbench collect` is
+`workbench.commands.collect`.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import math
-import operator
 import os
 import sys
 import time
-import zlib
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
-from workbench import __version__
-from workbench.core.atomic import jsonable, write_atomic
-from workbench.data.backends import BACKENDS, TrialTask, run_tasks
+from workbench.core.atomic import write_atomic
 from workbench.core.errors import ConfigError, DatasetError, WorkbenchError
-from workbench.protocol.features import FEATURE_COLUMNS
+from workbench.core.seeds import SEED_DOMAINS, check_int_at_least, check_seed, trial_seed
+from workbench.data.backends import BACKENDS, TrialRunner, TrialTask, run_tasks
 from workbench.data.parts import (
-    FORMAT_VERSION,
     MANIFEST_NAME,
     ROW_SUFFIX,
     Parts,
     check_manifest,
     check_overwrite,
     completed_trials,
-    config_dict,
-    entry_fingerprint,
     locked,
     make_row,
     parts_dir,
@@ -65,7 +58,7 @@ from workbench.data.parts import (
     write_manifest,
     write_series,
 )
-from workbench.protocol.results import CONDITIONS, STATUSES, TrialResult, check_seed
+from workbench.data.provenance import collection_manifest
 from workbench.data.schema import (
     BASE_COLUMNS,
     EXTRA_PREFIX,
@@ -78,105 +71,16 @@ from workbench.data.schema import (
     series_path,
 )
 from workbench.data.trial_function import TrialFunction, check_trial_fn, load_trial_fn, trial_fn_name
+from workbench.protocol.features import FEATURE_COLUMNS
+from workbench.protocol.results import CONDITIONS, STATUSES, TrialResult
 
-#: The public names of the dataset's schema and parts, kept importable from `workbench.data.dataset`.
+#: The public names of the dataset's schema and parts, kept importable from `workbench.data.dataset` (the seeds'
+#: `trial_seed` and `SEED_DOMAINS` live in `workbench.core.seeds`).
 __all__ = [
     "BASE_COLUMNS", "EXTRA_PREFIX", "KEY_COLUMNS", "SEED_DOMAINS", "SORT_COLUMNS", "CollectionStats", "collect",
-    "completed_trials", "configure_collect", "csv_path", "dataset_columns", "load_trial_fn", "parts_dir",
-    "read_dataset", "read_series", "run_collect", "series_path", "trial_seed",
+    "collect_with_stats", "completed_trials", "csv_path", "dataset_columns", "load_trial_fn", "parts_dir",
+    "read_dataset", "read_series", "series_path", "trial_seed",
 ]
-
-
-# --------------------------------------------------------------------------------------------- seeds
-
-
-#: The seed domains: evaluation trials (`collect`) and stable-grasp demonstrations (`workbench.protocol.demonstrate`). The
-#: domain is an input of the derivation, so the two never share a seed stream (the model is never fitted on the
-#: placements of the trials it is evaluated on).
-SEED_DOMAINS: tuple[str, ...] = ("evaluation", "demonstration")
-
-
-def environment() -> dict[str, str | None]:
-    """The interpreter, the numerical libraries and the machine that run the trials (recorded in a collection's
-    manifest)."""
-    import platform
-    from importlib import metadata
-
-    out: dict[str, str | None] = {"python": platform.python_version(), "system": platform.system(),
-                                  "machine": platform.machine(), "cpu": _cpu_model()}
-    for dist in ("numpy", "scipy", "pybullet", "pandas", "scikit-learn"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = None
-    out["blas_kernels"] = _blas_kernels()
-    return out
-
-
-def _blas_kernels() -> str | None:
-    """The kernels numpy's OpenBLAS runs ("Haswell" where `workbench` pins them, README "Same seed, same bits")."""
-    try:
-        from threadpoolctl import threadpool_info
-    except ImportError:
-        return None
-    import numpy  # noqa: F401  (loads numpy's BLAS, so that it is listed)
-
-    names = [i.get("architecture") for i in threadpool_info() if i.get("internal_api") == "openblas"]
-    return names[0] if names else None
-
-
-def _cpu_model() -> str | None:
-    import platform
-
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or None
-
-
-def trial_seed(seed: int, object_key: str, trial_index: int, *, domain: str = "evaluation") -> int:
-    """The seed of trial `trial_index` of `object_key` in a collection seeded with `seed`.
-
-    numpy `SeedSequence([seed, crc32(domain), crc32(object_key), trial_index])` drawn to one 32-bit word. The
-    domain and the object enter through `zlib.crc32` of their UTF-8 text, which is stable across processes and
-    Python versions (unlike `hash()`); the domain word is never 0, so the entropy lists of the two domains differ
-    in a word SeedSequence mixes (it pads short lists with zeros). The condition is deliberately not an input:
-    both conditions of a trial share its seed and so its operator placement.
-
-    Args:
-        seed: the collection's seed (>= 0).
-        object_key: the object's catalog key.
-        trial_index: the trial's index for that object (>= 0).
-        domain: "evaluation" (dataset trials) or "demonstration" (stable-grasp demonstrations).
-
-    Returns:
-        The trial's seed, an integer in [0, 2**32).
-
-    Raises:
-        ConfigError: a seed outside [0, 2^32 - 1], a negative trial index, or an unknown domain.
-    """
-    seed = check_seed(seed)
-    trial_index = _nonnegative_int("trial_index", trial_index)
-    if domain not in SEED_DOMAINS:
-        raise ConfigError.out_of_range("domain", domain, f"one of {', '.join(SEED_DOMAINS)}")
-    entropy = [seed, zlib.crc32(domain.encode("utf-8")), zlib.crc32(str(object_key).encode("utf-8")), trial_index]
-    return int(np.random.SeedSequence(entropy).generate_state(1, dtype=np.uint32)[0])
-
-
-def _nonnegative_int(name: str, value: Any, minimum: int = 0) -> int:
-    try:
-        if isinstance(value, bool):
-            raise TypeError
-        number = operator.index(value)
-    except TypeError:
-        raise ConfigError.out_of_range(name, value, f"an integer >= {minimum}") from None
-    if number < minimum:
-        raise ConfigError.out_of_range(name, value, f"an integer >= {minimum}")
-    return number
 
 
 def _check_out(out: Any) -> Path:
@@ -204,26 +108,7 @@ def _check_out(out: Any) -> Path:
     return path
 
 
-# --------------------------------------------------------------------------------------------- trial functions
-
-
-def _protocol_version(fn: TrialFunction) -> Any:
-    """The trial function's module's `PROTOCOL_VERSION` (any JSON value), or None."""
-    module = sys.modules.get(getattr(fn, "__module__", ""), None)
-    return getattr(module, "PROTOCOL_VERSION", None)
-
-
-def _provenance(fn: TrialFunction, config: Any) -> Any:
-    """What the trial function's module reports, via an optional `provenance(config) -> dict`, about inputs
-    that decide results but are not in the config (e.g. a digest of a trained model file), or None."""
-    module = sys.modules.get(getattr(fn, "__module__", ""), None)
-    hook = getattr(module, "provenance", None)
-    if not callable(hook):
-        return None
-    try:
-        return json.loads(json.dumps(hook(config), default=jsonable, sort_keys=True))
-    except TypeError as exc:
-        raise WorkbenchError(f"{module.__name__}.provenance returned something not JSON-able: {exc}") from None
+# --------------------------------------------------------------------------------------------- trial results
 
 
 def _check_result(task: TrialTask, result: Any) -> None:
@@ -396,7 +281,7 @@ def collect(
         UnknownObjectError: an object key the catalog does not list.
         WorkbenchError: another collection holds the parts directory, or the trial function broke its contract.
     """
-    frame, _ = _collect(
+    frame, _ = collect_with_stats(
         objects=objects, trials=trials, conditions=conditions, out=out, workers=workers, seed=seed,
         backend=backend, address=address, csv=csv, series=series, config=config, progress=progress,
         trial_fn=trial_fn, clean_parts=clean_parts, catalog=catalog, force=force,
@@ -404,30 +289,37 @@ def collect(
     return frame
 
 
-def _collect(
+def collect_with_stats(
     *,
-    objects: Any,
+    objects: str | Sequence[str],
     trials: int,
-    conditions: Any,
-    out: Any,
-    workers: int | None,
-    seed: int,
-    backend: str,
-    address: str | None,
-    csv: bool,
-    series: bool,
-    config: Any,
-    progress: bool,
-    trial_fn: TrialFunction | str | None,
-    clean_parts: bool,
-    catalog: Any,
+    conditions: str | Sequence[str] = CONDITIONS,
+    out: str | os.PathLike[str],
+    workers: int | None = None,
+    seed: int = 0,
+    backend: str = "local",
+    address: str | None = None,
+    csv: bool = False,
+    series: bool = False,
+    config: Any = None,
+    progress: bool = True,
+    trial_fn: TrialFunction | str | None = None,
+    clean_parts: bool = False,
+    catalog: Any = None,
     force: bool = False,
 ) -> tuple[pd.DataFrame, CollectionStats]:
+    """`collect`, and what the call did (resumed, run, wall times, files): what `workbench collect` reports.
+
+    Takes `collect`'s arguments and raises its errors.
+
+    Returns:
+        (the dataset as `collect` returns it, the call's `CollectionStats`).
+    """
     started = time.perf_counter()
     # ---- validate everything before touching the disk
-    trials = _nonnegative_int("trials", trials, minimum=1)
+    trials = check_int_at_least("trials", trials, minimum=1)
     seed = check_seed(seed)
-    workers = _nonnegative_int("workers", (os.cpu_count() or 1) if workers is None else workers, minimum=1)
+    workers = check_int_at_least("workers", (os.cpu_count() or 1) if workers is None else workers, minimum=1)
     if backend not in BACKENDS:
         raise ConfigError.out_of_range("backend", backend, f"one of {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
@@ -456,22 +348,8 @@ def _collect(
             f"invalid setting trial_fn={fn_name!r}: worker processes import the trial function by name, so it "
             "must be a module-level function (or use workers=1)"
         )
-    manifest = {
-        "format": FORMAT_VERSION,
-        "seed": seed,
-        "trial_fn": fn_name,
-        "protocol_version": _protocol_version(trial_fn),
-        "provenance": _provenance(trial_fn, config),
-        "catalog_version": getattr(catalog, "version", None),
-        "config": config_dict(config),
-        "objects": {k: entry_fingerprint(catalog[k]) for k in object_keys},
-        # Recorded, not checked on resume: a new release may resume parts whose results it would reproduce
-        # (protocol_version and provenance decide that); this is the version that wrote the files.
-        "workbench_version": __version__,
-        # Recorded, not checked: same seed, same bits holds on one environment; another CPU or another release
-        # of these libraries may change last bits that the contact dynamics amplify (README, "Results").
-        "environment": environment(),
-    }
+    manifest = collection_manifest(seed=seed, trial_fn=trial_fn, config=config, catalog=catalog,
+                                   object_keys=object_keys)
     sources = {k: "ycb" if catalog[k].is_ycb else "extra" for k in object_keys}
     tasks = [
         TrialTask(object_key=k, condition=c, trial=i, seed=trial_seed(seed, k, i))
@@ -524,10 +402,8 @@ def _collect(
                 desc=f"collect {path.name}", dynamic_ncols=True, smoothing=0.05,
             )  # fmt: skip
             try:
-                results = run_tasks(
-                    todo, trial_fn=trial_fn, config=config, record_series=series, backend=backend,
-                    workers=min(workers, len(todo)), address=address,
-                )  # fmt: skip
+                runner = TrialRunner(trial_fn, config=config, record_series=series)
+                results = run_tasks(todo, runner, backend=backend, workers=min(workers, len(todo)), address=address)
                 for task, result in results:
                     _check_result(task, result)
                     row = make_row(task, result, sources[task.object_key])
@@ -566,75 +442,3 @@ def _collect(
     stats.status_counts = dict(Counter(result["status"]))
     stats.total_wall_s = time.perf_counter() - started
     return result, stats
-
-
-# --------------------------------------------------------------------------------------------- command line
-
-
-def configure_collect(parser: argparse.ArgumentParser) -> None:
-    """Arguments of `workbench collect`."""
-    from workbench.objects.catalog import add_catalog_argument
-    from workbench.protocol.settings import add_config_argument
-
-    parser.add_argument("--objects", required=True, help="'all', 'ycb', or comma-separated object keys")
-    parser.add_argument("--trials", required=True, type=int, help="trials per object and condition (>= 1)")
-    parser.add_argument(
-        "--conditions", default=",".join(CONDITIONS), help="comma-separated: stabilized,benchmark (default both)"
-    )
-    parser.add_argument("--out", required=True, help="the dataset file, e.g. runs/x.parquet")
-    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: the CPU count)")
-    parser.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
-    parser.add_argument("--backend", choices=BACKENDS, default="local", help="local processes or Ray")
-    parser.add_argument("--address", default=None, help="Ray cluster address (default: start a local instance)")
-    parser.add_argument("--csv", action="store_true", help="also write the dataset as CSV beside the Parquet file")
-    parser.add_argument(
-        "--series", action="store_true", help="also record the per-tick time series (<stem>_series.parquet)"
-    )
-    parser.add_argument(
-        "--clean-parts", action="store_true", help="delete the resumable PATH.parts/ directory after writing"
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_catalog_argument(parser)
-    add_config_argument(parser)
-    parser.add_argument(
-        "--force", action="store_true",
-        help="replace --out even if it is not this collection's dataset (an unrelated file, other settings)",
-    )
-    parser.add_argument(
-        "--trial-fn",
-        default=None,
-        metavar="MODULE:FUNCTION",
-        help="developer/plug-in option: a custom trial function with run_trial's signature",
-    )
-
-
-def run_collect(args: argparse.Namespace) -> dict[str, Any]:
-    """Run `workbench collect`; prints a one-paragraph summary to stdout.
-
-    Returns:
-        The summary (`workbench --result` writes it): `text` (the printed line), `trials`, `status_counts`,
-        `objects`, `conditions`, `resumed`, `run`, `run_wall_s`, `files`.
-    """
-    from workbench.protocol.settings import trial_config
-
-    frame, stats = _collect(
-        objects=args.objects, trials=args.trials, conditions=args.conditions, out=args.out,
-        workers=args.workers, seed=args.seed, backend=args.backend, address=args.address, csv=args.csv,
-        series=args.series, config=trial_config(args) if args.trial_fn is None or args.config else None,
-        progress=not args.no_progress, trial_fn=args.trial_fn, clean_parts=args.clean_parts, catalog=args.catalog,
-        force=args.force,
-    )  # fmt: skip
-    counts = ", ".join(f"{s} {n}" for s, n in sorted(stats.status_counts.items()))
-    rate = f" ({stats.n_run / stats.run_wall_s:.2f} trials/s)" if stats.n_run and stats.run_wall_s > 0 else ""
-    text = (
-        f"{stats.n_rows} trials ({counts}): {frame['object'].nunique()} objects x "
-        f"{frame['condition'].nunique()} conditions; {stats.n_resumed} resumed, {stats.n_run} run in "
-        f"{stats.run_wall_s:.1f} s{rate}"
-    )
-    print(text)
-    for file in stats.files:
-        print(f"wrote {file}")
-    return {"text": text, "trials": stats.n_rows, "status_counts": dict(stats.status_counts),
-            "objects": frame["object"].nunique(), "conditions": frame["condition"].nunique(),
-            "resumed": stats.n_resumed, "run": stats.n_run, "run_wall_s": stats.run_wall_s,
-            "files": [str(f) for f in stats.files]}

@@ -28,6 +28,7 @@ from workbench.core.atomic import TMP_SUFFIX, jsonable, write_atomic
 from workbench.data.backends import TrialTask
 from workbench.core.errors import ConfigError, DatasetError, WorkbenchError
 from workbench.protocol.results import TrialResult
+from workbench.data.trial_function import canonical_trial_fn_name
 from workbench.data.schema import (
     EXTRA_PREFIX,
     INT_COLUMNS,
@@ -132,9 +133,17 @@ def _first_difference(old: Any, new: Any, where: str) -> tuple[str, Any, Any] | 
     return None if old == new else (where, old, new)
 
 
+def _current_names(manifest: dict[str, Any]) -> dict[str, Any]:
+    """A saved manifest with its trial function under its current name (a function that moved since is the same
+    function: `workbench.data.trial_function.MOVED_TRIAL_FNS`)."""
+    name = manifest.get("trial_fn")
+    return {**manifest, "trial_fn": canonical_trial_fn_name(name)} if isinstance(name, str) else manifest
+
+
 def check_manifest(saved: dict[str, Any], wanted: dict[str, Any], parts: Path) -> None:
     """Refuse to resume `parts` when a result-determining setting or an object's catalog entry differs."""
     advice = f"collect to another --out, or delete {parts} to start over"
+    saved = _current_names(saved)
     for name in RESULT_SETTINGS:
         found = _first_difference(saved.get(name), wanted.get(name), name)
         if found:
@@ -178,6 +187,7 @@ def check_overwrite(path: Path, manifest: dict[str, Any], companions: Sequence[P
     ours = False
     if path.exists():
         saved = _dataset_manifest(path)
+        saved = None if saved is None else _current_names(saved)
         if saved is None:
             why = "it is not a dataset written by `workbench collect`"
         else:

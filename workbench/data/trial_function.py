@@ -6,7 +6,10 @@ callable; only where a process boundary needs a name (`workbench collect --trial
 
 - `TrialFunction`: the contract of a collection (`workbench.data.dataset.collect`, `workbench.data.backends`).
 - `StreamingTrialFunction`: the contract of the web UI's worker (`workbench.web.trial_worker`), which is called back on
-  every control tick.
+  every control tick with a `workbench.protocol.series.Tick`.
+
+A dataset's manifest records its trial function by name; the names of trial functions that have since moved resolve
+through `MOVED_TRIAL_FNS`, so that older datasets still resume (`canonical_trial_fn_name`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from workbench.core.errors import ConfigError
 
 if TYPE_CHECKING:
     from workbench.protocol.results import TrialResult
+    from workbench.protocol.series import Tick
 
 
 class TrialFunction(Protocol):
@@ -32,16 +36,27 @@ class TrialFunction(Protocol):
                  record_series: bool = False) -> TrialResult: ...
 
 
-#: Called on every control tick with the running protocol (it has `env`, `phase_end`, `features`) and the
-#: tick's series row.
-OnTick = Callable[[Any, dict[str, Any]], None]
+#: Called on every control tick with the tick: its time, phase and series row, the phases ended and the features
+#: read so far, the hand's and the object's poses.
+OnTick = Callable[["Tick"], None]
 
 
 class StreamingTrialFunction(Protocol):
-    """A trial function that calls `on_tick(protocol, row)` on every control tick (the web UI's worker)."""
+    """A trial function that calls `on_tick(tick)` on every control tick (the web UI's worker)."""
 
     def __call__(self, object_key: str, condition: str, seed: int, *, config: Any = None,
                  on_tick: OnTick | None = None) -> TrialResult: ...
+
+
+#: Trial functions that moved: the name an older manifest records -> the name of the same function now.
+MOVED_TRIAL_FNS: dict[str, str] = {
+    "workbench.protocol:run_trial": "workbench.protocol.trial:run_trial",
+}
+
+
+def canonical_trial_fn_name(name: str) -> str:
+    """The current name of the trial function a manifest recorded as `name` (`MOVED_TRIAL_FNS`), else `name`."""
+    return MOVED_TRIAL_FNS.get(name, name)
 
 
 #: The keyword arguments each contract passes, beside (object_key, condition, seed).
@@ -81,6 +96,8 @@ def check_trial_fn(fn: Any, *, contract: Literal["collect", "stream"] = "collect
 def load_trial_fn(spec: str, *, contract: Literal["collect", "stream"] = "collect") -> Any:
     """Import a trial function named "package.module:function" and check it against its contract.
 
+    A name in `MOVED_TRIAL_FNS` (what an older manifest records) imports the function under its current name.
+
     Args:
         spec: module and attribute, separated by a colon (the attribute may be dotted).
         contract: see `check_trial_fn`.
@@ -92,7 +109,7 @@ def load_trial_fn(spec: str, *, contract: Literal["collect", "stream"] = "collec
         ConfigError: malformed spec, module not importable, attribute missing, not callable or with the wrong
             signature.
     """
-    module_name, sep, attr = str(spec).partition(":")
+    module_name, sep, attr = canonical_trial_fn_name(str(spec)).partition(":")
     if not sep or not module_name or not attr:
         raise ConfigError.out_of_range("trial_fn", spec, "'package.module:function'")
     try:

@@ -300,22 +300,3 @@ def trial_config(args: argparse.Namespace) -> Any:
     if catalog is not None:
         config = dataclasses.replace(config, catalog=str(catalog))
     return config
-
-
-# --------------------------------------------------------------------------------------------- command line
-
-
-def configure_config(parser: argparse.ArgumentParser) -> None:
-    """Options of `workbench config`."""
-    parser.add_argument("--config", default=None, metavar="FILE.toml",
-                        help="print this file's settings merged over the defaults (checks the file)")
-    parser.add_argument("--no-comments", action="store_true", help="values only")
-
-
-def run_config(args: argparse.Namespace) -> int:
-    """Print the trial settings (the defaults, or a file's) as TOML."""
-    from workbench.protocol.config import TrialConfig
-
-    config = load(args.config) if args.config else TrialConfig()
-    print(to_toml(config, comments=not args.no_comments), end="")
-    return 0
