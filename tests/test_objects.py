@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import importlib.util
 import json
 import math
 import subprocess
@@ -22,6 +21,8 @@ from workbench.core.errors import CatalogError, ConfigError, SimulationError, Un
 from workbench.objects.catalog import (
     SHAPES, SOFTNESS, Catalog, ObjectSpec, load_catalog, load_object, object_pose, set_object_pose,
 )
+from workbench.objects.ycb.geometry import _compound_mass_properties
+from workbench.objects.ycb.sources import MATERIALS, Element
 
 CATALOG = load_catalog()
 SPECS = list(CATALOG)
@@ -94,11 +95,10 @@ def test_damping_follows_the_documented_formula():
         k_series = 1.0 / (1.0 / s.contact_stiffness_n_per_m + 1.0 / 8000.0)
         assert s.contact_damping_n_s_per_m == pytest.approx(2.0 * math.sqrt(k_series * s.mass_kg), rel=1e-3), s.key
     # Stiffness: an object's own measured material where the generator lists one, else the reference's class rule.
-    gen = _generator_module()
     for s in CATALOG:
-        if s.key in gen.MATERIALS:
-            assert s.contact_stiffness_n_per_m == gen.MATERIALS[s.key].stiffness_n_per_m, s.key
-            assert gen.MATERIALS[s.key].source in s.notes, s.key  # the source is named in the catalog
+        if s.key in MATERIALS:
+            assert s.contact_stiffness_n_per_m == MATERIALS[s.key].stiffness_n_per_m, s.key
+            assert MATERIALS[s.key].source in s.notes, s.key  # the source is named in the catalog
         elif s.softness == "hard":
             assert s.contact_stiffness_n_per_m == 2.0e5, s.key
 
@@ -346,14 +346,6 @@ def test_cli_table(capsys):
 
 # --- generator ------------------------------------------------------------------------------------------------
 
-def _generator_module():
-    spec = importlib.util.spec_from_file_location("objects_ycb_generate", paths.OBJECTS_DIR / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_regenerating_reproduces_the_committed_files(tmp_path: Path):
     result = subprocess.run([sys.executable, str(paths.OBJECTS_DIR / "generate.py"), "--out", str(tmp_path)],
                             capture_output=True, text=True, timeout=120)
@@ -368,8 +360,7 @@ def test_regenerating_reproduces_the_committed_files(tmp_path: Path):
 
 
 def test_compound_quadrature_matches_analytic_sphere():
-    gen = _generator_module()
-    element = gen.Element("sphere", (60.0,), (0.0, 0.0, 5.0), "ball")
-    props = gen._compound_mass_properties((element,), 0.1)
+    element = Element("sphere", (60.0,), (0.0, 0.0, 5.0), "ball")
+    props = _compound_mass_properties((element,), 0.1)
     np.testing.assert_allclose(props.com_m, [0.0, 0.0, 0.005], atol=1e-7)
     np.testing.assert_allclose(props.inertia_kg_m2, np.eye(3) * 0.4 * 0.1 * 0.03 ** 2, rtol=2e-3, atol=1e-12)

@@ -1,11 +1,8 @@
-"""The YCB-style meshes (objects_ycb/ycb_shapes.py): closed, the catalog's size, their features where stated,
+"""The YCB-style meshes (`workbench.objects.ycb.shapes`): closed, the catalog's size, their features where stated,
 and each object survives a pinch. (That the committed files equal the generator's output is
 tests/test_objects.py::test_regenerating_reproduces_the_committed_files, which covers every file.)"""
 
 from __future__ import annotations
-
-import importlib.util
-import sys
 
 import numpy as np
 import pytest
@@ -13,23 +10,15 @@ import trimesh
 
 from workbench.core import paths
 from workbench.objects.catalog import load_catalog
+from workbench.objects.ycb import shapes as ycb_shapes
+from workbench.objects.ycb.geometry import CUP_WALL_SEGMENTS
+from workbench.objects.ycb.shapes import SWEPT
+from workbench.objects.ycb.sources import SOURCES
 from workbench.protocol.trial import run_trial
 
 CATALOG = load_catalog()
 MESHED = [s for s in CATALOG if s.shape == "mesh"]
-
-
-def _generator():
-    spec = importlib.util.spec_from_file_location("objects_ycb_generate", paths.OBJECTS_DIR / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-GEN = _generator()
-SOURCE = {s.key: s for s in GEN.SOURCES}
-SWEPT = GEN.ycb_shapes.SWEPT
+SOURCE = {s.key: s for s in SOURCES}
 STAR = [s for s in MESHED if s.key not in SWEPT]
 
 
@@ -38,7 +27,7 @@ def _mesh(spec) -> trimesh.Trimesh:
 
 
 def test_the_non_primitive_objects_are_meshes():
-    assert {s.key for s in MESHED} == set(GEN.ycb_shapes.SHAPES) | set(SWEPT)
+    assert {s.key for s in MESHED} == set(ycb_shapes.SHAPES) | set(SWEPT)
     assert {"apple", "orange", "baseball", "lemon", "strawberry", "pear", "peach", "plum", "yellow_cup", "chips_can",
             "tomato_soup_can", "potted_meat_can"} <= {s.key for s in MESHED}
 
@@ -154,9 +143,9 @@ def test_the_cup_collision_boxes_touch_the_outer_wall():
     from scipy.spatial.transform import Rotation
 
     cup = _mesh(CATALOG["yellow_cup"])
-    boxes = GEN.ycb_shapes.cup_collision_boxes(SWEPT["yellow_cup"], GEN.CUP_WALL_SEGMENTS)
+    boxes = ycb_shapes.cup_collision_boxes(SWEPT["yellow_cup"], CUP_WALL_SEGMENTS)
     walls = [b for b in boxes if b[0].startswith("wall")]
-    assert len(walls) == GEN.CUP_WALL_SEGMENTS
+    assert len(walls) == CUP_WALL_SEGMENTS
     for name, xyz, rpy, size in walls:
         rot = Rotation.from_euler("xyz", rpy).as_matrix()  # URDF rpy: fixed-axis x, y, z
         # the outer face's centre line (local +x face, along local z): on the outer wall of the mesh
@@ -168,7 +157,7 @@ def test_the_cup_collision_boxes_touch_the_outer_wall():
 @pytest.mark.parametrize("spec", [s for s in MESHED if not (s.key in SWEPT and SWEPT[s.key].cup)], ids=lambda s: s.key)
 def test_collision_parts_are_convex_and_inside_the_surface(spec):
     parts = [trimesh.load(str(paths.OBJECTS_DIR / "meshes" / f"{spec.key}_collision_{n:02d}.obj"), process=False)
-             for n in range({**GEN.ycb_shapes.SHAPES, **SWEPT}[spec.key].slabs)]
+             for n in range({**ycb_shapes.SHAPES, **SWEPT}[spec.key].slabs)]
     mesh = _mesh(spec)
     for part in parts:
         assert len(part.vertices) <= (500 if spec.key in SWEPT else 300) and part.is_watertight

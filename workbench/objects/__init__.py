@@ -1,5 +1,6 @@
-"""The object layer: what a catalog entry is, the catalog, objects as PyBullet bodies, objects from meshes, and the
-signed distance of their shapes. It imports only `workbench.core`.
+"""The object layer: what a catalog entry is, the catalog, objects as PyBullet bodies, objects from meshes, their
+contact model and URDF text, the signed distance of their shapes, and the built-in set's generator (`ycb`). It
+imports only `workbench.core`.
 
 The names below are this package's public API; the other names of the former module `workbench.objects` (now
 `workbench.objects.catalog`) still resolve here for one release, with a `DeprecationWarning`.
@@ -16,7 +17,7 @@ _PUBLIC = {
     "ObjectSpec": "spec", "load_catalog": "catalog", "open_catalog": "catalog", "Catalog": "catalog",
     "add_mesh_object": "catalog",
 }
-_SUBMODULES = {"body", "catalog", "mesh", "sdf", "spec"}
+_SUBMODULES = {"body", "catalog", "contact", "grid_sdf", "mesh", "sdf", "spec", "urdf", "ycb"}
 
 __all__ = sorted(_PUBLIC)
 

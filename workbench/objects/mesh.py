@@ -21,8 +21,9 @@ geometric input changes (the digest is a SHA-256 of both):
   mesh's true size (as the built-in ellipsoids are, objects_ycb/README.md).
 - **contact**: from the softness class. Stiffness: 2e5 N/m for hard objects (the built-in rule), else the
   median of the built-in objects of that class (compliant 5500 N/m, soft 575 N/m); damping, spinning and
-  rolling friction by the built-in formulas (objects_ycb/README.md, "Softness model"); friction, unless given,
-  the median of the built-in objects of the class.
+  rolling friction by the built-in formulas (`workbench.objects.contact`; objects_ycb/README.md, "Softness
+  model"); friction, unless given, the median of the built-in objects of the class.
+- **URDF**: written by `workbench.objects.urdf`, the built-in set's writer too.
 """
 
 from __future__ import annotations
@@ -32,7 +33,6 @@ import json
 import math
 import os
 import shutil
-import statistics
 import tempfile
 import time
 from collections.abc import Callable, Iterable
@@ -44,8 +44,19 @@ import numpy as np
 
 from workbench.core.atomic import write_text_atomic
 from workbench.core.errors import CatalogError
-from workbench.objects.spec import FRICTION_RANGE, SOFTNESS, SOURCES, ObjectSpec, _is_number, _KEY_PATTERN
+from workbench.objects import urdf
+from workbench.objects.contact import (  # re-exported: the contact model was defined here
+    DAMPING_RATIO,
+    FINGERTIP_RADIUS_M,
+    FINGERTIP_STIFFNESS_N_PER_M,
+    NOMINAL_GRIP_FORCE_N,
+    RIGID_STIFFNESS_N_PER_M,
+    ROLLING_HYSTERESIS,
+    class_defaults,
+    contact_parameters,
+)
 from workbench.objects.sdf import BULLET_MESH_MARGIN_M
+from workbench.objects.spec import FRICTION_RANGE, SOFTNESS, SOURCES, ObjectSpec, _is_number, _KEY_PATTERN
 
 #: Version of what this module generates; bumping it rebuilds every cached mesh object.
 BUILD_VERSION = 1
@@ -60,21 +71,6 @@ MAX_GRASP_WIDTH_M = 0.080
 MIN_VOLUME_M3 = 1e-9
 #: Two principal moments closer than this (relative) leave their axes undefined.
 DEGENERATE_INERTIA = 0.01
-# --- the contact model of every object, built-in (objects_ycb/generate.py) or from a mesh (objects_ycb/README.md,
-# "Softness model") ---
-#: Contact stiffness given to objects the reference calls "rigid": much stiffer than the fingertip, so that
-#: in Bullet's series combination 1/k = 1/k_object + 1/k_fingertip the fingertip dominates.
-RIGID_STIFFNESS_N_PER_M = 2.0e5
-#: Nominal fingertip contact stiffness (set on the hand by the hand model, about 8000 N/m). Used only to size
-#: the object's damping and contact patch for the spring the object actually sits on in the hand.
-FINGERTIP_STIFFNESS_N_PER_M = 8000.0
-#: Damping ratio of the object's mass on that spring: d = 2 * zeta * sqrt(k_series * m).
-DAMPING_RATIO = 1.0
-#: Nominal grip force and fingertip radius for the contact-patch estimate a = sqrt(R * F / k) (Hertz-like).
-NOMINAL_GRIP_FORCE_N = 1.0
-FINGERTIP_RADIUS_M = 0.007
-#: Hysteresis loss fraction per softness class for the rolling lever arm e = (3/16) * alpha * a (Tabor).
-ROLLING_HYSTERESIS = {"hard": 0.1, "compliant": 0.3, "soft": 0.5}
 #: CoACD settings: its default concavity threshold; parts limited to 64 vertices (fast contact queries); a
 #: fixed seed, so that a rebuild gives the same parts.
 COACD_THRESHOLD = 0.05
@@ -115,33 +111,6 @@ class MeshGeometry:
     n_parts: int
     decomposition_s: float
     mesh_sha256: str
-
-
-def class_defaults(softness: str, builtin: Iterable[ObjectSpec]) -> dict[str, float]:
-    """Stiffness and friction of a softness class, from the built-in objects (see the module docstring).
-
-    Args:
-        softness: the class.
-        builtin: the built-in catalog's objects (`workbench.objects.catalog.load_catalog()`).
-    """
-    builtin = [s for s in builtin if s.softness == softness]
-    k = RIGID_STIFFNESS_N_PER_M if softness == "hard" else statistics.median(s.contact_stiffness_n_per_m
-                                                                              for s in builtin)
-    return {"contact_stiffness_n_per_m": float(k), "friction": float(statistics.median(s.friction for s in builtin))}
-
-
-def contact_parameters(softness: str, mass_kg: float, stiffness_n_per_m: float) -> dict[str, float]:
-    """Contact stiffness, damping, spinning and rolling friction of an object of this softness class, mass (kg)
-    and stiffness (N/m); the built-in catalog (objects_ycb/generate.py) and mesh objects both use it."""
-    k = stiffness_n_per_m
-    k_series = 1.0 / (1.0 / k + 1.0 / FINGERTIP_STIFFNESS_N_PER_M)
-    patch = min(math.sqrt(FINGERTIP_RADIUS_M * NOMINAL_GRIP_FORCE_N / k), FINGERTIP_RADIUS_M)
-    return {
-        "contact_stiffness_n_per_m": float(f"{k:.6g}"),
-        "contact_damping_n_s_per_m": float(f"{2.0 * DAMPING_RATIO * math.sqrt(k_series * mass_kg):.4g}"),
-        "spinning_friction": float(f"{3.0 * math.pi / 16.0 * patch:.3g}"),
-        "rolling_friction": float(f"{3.0 / 16.0 * ROLLING_HYSTERESIS[softness] * patch:.3g}"),
-    }
 
 
 # --------------------------------------------------------------------------------------------- geometry
@@ -389,47 +358,21 @@ def cached_geometry(mesh_path: Path, scale: float, pinch_axis, catalog_dir: Path
     return final, MeshGeometry(**data)
 
 
-def _f(x: float) -> str:
-    return f"{x:.7g}"
+#: The colour of every mesh object's visual (RGBA).
+MESH_RGBA = (0.75, 0.6, 0.45, 1.0)
 
 
 def write_urdf(folder: Path, *, key: str, geometry: MeshGeometry, mass_kg: float, contact: dict[str, float],
                friction: float) -> Path:
     """The object's URDF in its generated folder, named by a digest of its contents (so that the dataset's
     object fingerprint, which sees file names, changes with it)."""
-    i = np.asarray(geometry.inertia_per_kg_m2) * mass_kg
     parts = sorted(folder.glob("collision_*.obj"))
-    collisions = [f'    <collision name="part_{n:02d}">\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
-                  f'      <geometry><mesh filename="{p.name}"/></geometry>\n    </collision>' for n, p in enumerate(parts)]
-    com = " ".join(_f(c) for c in geometry.com_m)
-    text = "\n".join([
-        '<?xml version="1.0"?>',
-        f"<!-- {key}: generated by workbench.objects.mesh from the user catalog; do not edit by hand.",
-        "     Frame: origin at the bounding-box centre, x = pinch axis, z = up. -->",
-        f'<robot name="{key}">',
-        '  <link name="base">',
-        "    <contact>",
-        f'      <lateral_friction value="{_f(friction)}"/>',
-        f'      <spinning_friction value="{_f(contact["spinning_friction"])}"/>',
-        f'      <rolling_friction value="{_f(contact["rolling_friction"])}"/>',
-        f'      <stiffness value="{_f(contact["contact_stiffness_n_per_m"])}"/>',
-        f'      <damping value="{_f(contact["contact_damping_n_s_per_m"])}"/>',
-        "    </contact>",
-        "    <inertial>",
-        f'      <origin xyz="{com}" rpy="0 0 0"/>',
-        f'      <mass value="{_f(mass_kg)}"/>',
-        f'      <inertia ixx="{_f(i[0, 0])}" ixy="{_f(i[0, 1])}" ixz="{_f(i[0, 2])}" iyy="{_f(i[1, 1])}" '
-        f'iyz="{_f(i[1, 2])}" izz="{_f(i[2, 2])}"/>',
-        "    </inertial>",
-        '    <visual name="visual">',
-        '      <origin xyz="0 0 0" rpy="0 0 0"/>',
-        '      <geometry><mesh filename="visual.obj"/></geometry>',
-        f'      <material name="{key}"><color rgba="0.75 0.6 0.45 1"/></material>',
-        "    </visual>",
-        *collisions,
-        "  </link>",
-        "</robot>",
-    ]) + "\n"
+    text = urdf.object_urdf(
+        key=key, comment=f"{key}: generated by workbench.objects.mesh from the user catalog; do not edit by hand.\n"
+                         "     Frame: origin at the bounding-box centre, x = pinch axis, z = up.",
+        friction=friction, contact=contact, mass_kg=mass_kg, com_m=geometry.com_m,
+        inertia_kg_m2=np.asarray(geometry.inertia_per_kg_m2) * mass_kg, visual_mesh="visual.obj", rgba=MESH_RGBA,
+        collisions=[urdf.Collision(f"part_{n:02d}", urdf.mesh(p.name)) for n, p in enumerate(parts)])
     path = folder / f"{key}-{hashlib.sha256(text.encode()).hexdigest()[:12]}.urdf"
     if not path.is_file():
         write_text_atomic(path, text)

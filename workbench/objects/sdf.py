@@ -12,12 +12,9 @@ object (cached per spec):
   (r, z) profile (a wall ring plus a bottom disc); a compound is the union (minimum) of its elements, read from
   its URDF's collision elements (spheres, and ellipsoid hulls whose true semi-axes are the hull's half extents
   plus PyBullet's 1 mm convex margin), exact outside and within the elements' own error inside;
-- `GridSDF` for any closed `trimesh.Trimesh`: the signed distance sampled once on a regular grid
-  (`mesh_signed_distance`: exact point-triangle distance within `EXACT_BAND_M` of the surface, sign from ray
-  parity along the grid's z columns) and trilinearly interpolated; the error is at
-  most about h^2 kappa / 8 for a grid step h and surface curvature kappa (points beyond the grid get the
-  distance to the grid box added, so they never read as intruding). A catalog shape `mesh` (an object whose
-  geometry is its mesh) plugs in through it.
+- `GridSDF` (`workbench.objects.grid_sdf`) for any closed `trimesh.Trimesh`: the signed distance sampled once on
+  a regular grid and trilinearly interpolated, for the YCB-style meshes and the user's mesh objects (shape
+  `mesh`), read from the per-user cache when it was built before (`cached_grid_sdf`).
 
 Differences from PyBullet's collision shapes, which the solver uses, are stated where they are (objects_ycb/
 README.md): the ellipsoids' collision hulls are 222-vertex polytopes (up to 0.3 mm from the true surface), the
@@ -36,6 +33,15 @@ from typing import Protocol
 import numpy as np
 
 from workbench.core.errors import ConfigError
+from workbench.objects.grid_sdf import (  # re-exported: the mesh SDF was defined here
+    EXACT_BAND_M,
+    GRID_CACHE_VERSION,  # noqa: F401
+    GridSDF,
+    as_points,
+    cached_grid_sdf,
+    grid_cache_key,
+    nearest_triangle_distance,
+)
 
 #: PyBullet's collision margin around convex meshes (m): a hull's contact surface sits this far outside it.
 BULLET_MESH_MARGIN_M = 0.001
@@ -53,13 +59,6 @@ class SDF(Protocol):
         ...
 
 
-def _as_points(points_m: np.ndarray) -> np.ndarray:
-    pts = np.asarray(points_m, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ConfigError(f"points must have shape (n, 3), got {pts.shape}")
-    return pts
-
-
 @dataclass(frozen=True)
 class SphereSDF:
     """A sphere of `radius_m` centred at `centre_m` (exact)."""
@@ -68,7 +67,7 @@ class SphereSDF:
     centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
-        d = _as_points(points_m) - np.asarray(self.centre_m)
+        d = as_points(points_m) - np.asarray(self.centre_m)
         return np.sqrt(np.einsum("ij,ij->i", d, d)) - self.radius_m
 
 
@@ -79,7 +78,7 @@ class BoxSDF:
     half_m: tuple[float, float, float]
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
-        q = np.abs(_as_points(points_m)) - np.asarray(self.half_m)
+        q = np.abs(as_points(points_m)) - np.asarray(self.half_m)
         outside = np.maximum(q, 0.0)
         return np.sqrt(np.einsum("ij,ij->i", outside, outside)) + np.minimum(q.max(axis=1), 0.0)
 
@@ -92,7 +91,7 @@ class CylinderSDF:
     height_m: float
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
-        p = _as_points(points_m)
+        p = as_points(points_m)
         dr = np.hypot(p[:, 0], p[:, 1]) - self.radius_m
         dz = np.abs(p[:, 2]) - self.height_m / 2.0
         return np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0)) + np.minimum(np.maximum(dr, dz), 0.0)
@@ -111,7 +110,7 @@ class EllipsoidSDF:
     centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
-        p = _as_points(points_m) - np.asarray(self.centre_m)
+        p = as_points(points_m) - np.asarray(self.centre_m)
         r = np.asarray(self.semi_m)
         a = p / r
         b = a / r
@@ -144,7 +143,7 @@ class CupSDF:
         return np.hypot(np.maximum(qr, 0.0), np.maximum(qz, 0.0)) + np.minimum(np.maximum(qr, qz), 0.0)
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
-        p = _as_points(points_m)
+        p = as_points(points_m)
         r, z = np.hypot(p[:, 0], p[:, 1]), p[:, 2]
         ro, h, t, tb = self.outer_radius_m, self.height_m, self.wall_m, self.bottom_m
         wall = self._rect(r, z, ro - t / 2.0, 0.0, t / 2.0, h / 2.0)
@@ -160,237 +159,18 @@ class UnionSDF:
     parts: tuple
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
-        p = _as_points(points_m)
+        p = as_points(points_m)
         out = self.parts[0].distance(p)
         for part in self.parts[1:]:
             out = np.minimum(out, part.distance(p))
         return out
 
 
-class GridSDF:
-    """Signed distance of a closed triangle mesh, sampled on a regular grid and trilinearly interpolated.
-
-    Built once from a `trimesh.Trimesh` (exact distance to the nearest triangle, negative inside by trimesh's
-    containment test); `distance` then costs a few array operations per point. Points outside the grid get the
-    value at the nearest grid point plus their distance to the grid box, which never under-estimates how far
-    they are from the object (the grid reaches `padding_m` beyond the mesh's bounds).
-
-    Args:
-        mesh: a closed (watertight) trimesh.Trimesh in the object's frame (m).
-        spacing_m: grid step (m); None picks the step that puts about `max_points` nodes on the grid.
-        padding_m: how far the grid reaches beyond the mesh's bounding box (m).
-        max_points: node budget when `spacing_m` is None.
-
-    Raises:
-        ConfigError: a mesh that is not watertight (its inside is undefined), or a non-positive step/padding.
-    """
-
-    def __init__(self, mesh, *, spacing_m: float | None = None, padding_m: float = 0.005,
-                 max_points: int = 60_000):
-        import trimesh
-
-        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-            raise ConfigError(f"GridSDF needs a non-empty trimesh.Trimesh, got {type(mesh).__name__}")
-        if not mesh.is_watertight:
-            raise ConfigError("GridSDF needs a watertight mesh (its inside is undefined otherwise)")
-        if not padding_m > 0:
-            raise ConfigError.out_of_range("padding_m", padding_m, "> 0 m")
-        lo = np.asarray(mesh.bounds[0], dtype=float) - padding_m
-        hi = np.asarray(mesh.bounds[1], dtype=float) + padding_m
-        if spacing_m is None:
-            spacing_m = float((np.prod(hi - lo) / max_points) ** (1.0 / 3.0))
-        if not spacing_m > 0:
-            raise ConfigError.out_of_range("spacing_m", spacing_m, "> 0 m")
-        shape = np.maximum(np.ceil((hi - lo) / spacing_m).astype(int) + 1, 2)
-        axes = [lo[k] + spacing_m * np.arange(shape[k]) for k in range(3)]
-        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        dist = nearest_triangle_distance(mesh, grid)
-        inside = _column_parity_inside(mesh, lo, spacing_m, tuple(int(s) for s in shape))
-        self._set_grid(np.where(inside, -dist, dist).reshape(tuple(int(s) for s in shape)), lo, float(spacing_m))
-
-    @classmethod
-    def from_grid(cls, values: np.ndarray, origin_m: np.ndarray, spacing_m: float) -> "GridSDF":
-        """A GridSDF of node values already computed (shape (nx, ny, nz), each >= 2; the node (0, 0, 0) at
-        `origin_m`): what `cached_grid_sdf` reads back; it reads the same distances as the grid it was built as."""
-        values = np.asarray(values, dtype=float)
-        if values.ndim != 3 or min(values.shape) < 2 or not np.all(np.isfinite(values)):
-            raise ConfigError(f"grid values of shape {values.shape}: expected finite (nx, ny, nz), each >= 2")
-        if not spacing_m > 0:
-            raise ConfigError.out_of_range("spacing_m", spacing_m, "> 0 m")
-        sdf = cls.__new__(cls)
-        sdf._set_grid(values, np.asarray(origin_m, dtype=float), float(spacing_m))
-        return sdf
-
-    def _set_grid(self, values: np.ndarray, lo: np.ndarray, spacing_m: float) -> None:
-        shape = np.asarray(values.shape)
-        self.origin_m = lo
-        self.spacing_m = spacing_m
-        self.shape = tuple(int(s) for s in shape)
-        self.values = values
-        self._upper = lo + spacing_m * (shape - 1)
-        # the 8 corner values of every cell, one row per corner (x fastest), so that a read gathers one column
-        # per point; reads work on coordinate rows (3, n): the taxel model hands its points over as the transpose
-        # of a (3, n) array, so every step runs along contiguous rows (about 3 times faster than (n, 3) with the
-        # same arithmetic, bit for bit; docs/scripts/tactile_read_cost.py)
-        v = self.values
-        self._corners_t = np.ascontiguousarray(np.stack(
-            [v[:-1, :-1, :-1], v[1:, :-1, :-1], v[:-1, 1:, :-1], v[1:, 1:, :-1],
-             v[:-1, :-1, 1:], v[1:, :-1, 1:], v[:-1, 1:, 1:], v[1:, 1:, 1:]], axis=0).reshape(8, -1))
-        self._cell_strides = ((shape[1] - 1) * (shape[2] - 1), shape[2] - 1)
-        self._last_cell = (np.asarray(self.shape) - 2)[:, None]
-        self._lower_col = lo[:, None]
-        self._upper_col = self._upper[:, None]
-
-    def distance(self, points_m: np.ndarray) -> np.ndarray:
-        q = _as_points(points_m).T  # (3, n) coordinate rows
-        clamped = np.minimum(np.maximum(q, self._lower_col), self._upper_col)
-        out = q - clamped
-        beyond = np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
-        u = (clamped - self._lower_col) * (1.0 / self.spacing_m)
-        i0 = np.minimum(u.astype(np.intp), self._last_cell)  # u >= 0: truncation is the floor
-        f = u - i0
-        cell = i0[0] * self._cell_strides[0] + i0[1] * self._cell_strides[1] + i0[2]
-        c = np.take(self._corners_t, cell, axis=1)  # (8, n): corners in x-fastest order
-        lo_x = c[0::2]
-        cx = lo_x + (c[1::2] - lo_x) * f[0]  # (4, n): along x
-        lo_y = cx[0::2]
-        cy = lo_y + (cx[1::2] - lo_y) * f[1]  # (2, n): along y
-        return cy[0] + (cy[1] - cy[0]) * f[2] + beyond
-
-
-#: Within this distance of the surface (m), `nearest_triangle_distance` is exact; beyond it the value may exceed
-#: the true distance by at most the largest centroid-to-vertex distance of the mesh's triangles.
-EXACT_BAND_M = 0.005
-_CANDIDATES = (1, 16, 64, 256)
-_CHUNK_PAIRS = 200_000
-
-
-def _triangle_distances(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Exact distance of each point to its paired triangle, (n, 3, 3) and (n, 3) -> (n,).
-
-    Ericson's closest point on a triangle (Real-Time Collision Detection, 5.1.5), vectorised: the Voronoi
-    region of the point (a vertex, an edge or the face) decides the closest point, in chunks.
-    """
-    out = np.empty(len(points))
-    for lo in range(0, len(points), _CHUNK_PAIRS):
-        hi = lo + _CHUNK_PAIRS
-        p, t = points[lo:hi], triangles[lo:hi]
-        a, b, c = t[:, 0], t[:, 1], t[:, 2]
-        ab, ac, ap = b - a, c - a, p - a
-        d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
-        bp = p - b
-        d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
-        cp = p - c
-        d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
-        va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            denom = 1.0 / (va + vb + vc)
-            v, w = vb * denom, vc * denom
-            q = a + ab * v[:, None] + ac * w[:, None]  # the face region
-            # edge regions (bc, ac, ab), then vertex regions, each overriding where it applies
-            w_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-            on = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
-            q = np.where(on[:, None], b + (c - b) * w_bc[:, None], q)
-            w_ac = d2 / (d2 - d6)
-            on = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
-            q = np.where(on[:, None], a + ac * w_ac[:, None], q)
-            v_ab = d1 / (d1 - d3)
-            on = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
-            q = np.where(on[:, None], a + ab * v_ab[:, None], q)
-        q = np.where(((d6 >= 0) & (d5 <= d6))[:, None], c, q)
-        q = np.where(((d3 >= 0) & (d4 <= d3))[:, None], b, q)
-        q = np.where(((d1 <= 0) & (d2 <= 0))[:, None], a, q)
-        out[lo:hi] = np.linalg.norm(p - q, axis=1)
-    return out
-
-
-def nearest_triangle_distance(mesh, points_m: np.ndarray) -> np.ndarray:
-    """Unsigned distance (m) from points (n, 3) to a triangle mesh: exact within `EXACT_BAND_M` of it.
-
-    Candidates are the triangles with the k nearest centroids (a KD-tree), k growing through 1, 16, 64, 256
-    for the points within the band where they do not yet prove the answer: the nearest triangle's centroid lies within
-    d + r_max of the point (d the best distance found, r_max the largest centroid-to-vertex distance), so once
-    the k-th centroid is farther than that, no other triangle can be nearer. Points still unproven and nearer
-    than `EXACT_BAND_M` get trimesh's exact closest point; the rest (deep inside or far outside) keep the best
-    candidate, at most r_max above the true distance (the nearest centroid's triangle is within d + r_max).
-    Much faster than trimesh's `signed_distance` on fine grids (objects_ycb/README.md gives figures).
-    """
-    import trimesh
-    from scipy.spatial import cKDTree
-
-    pts = _as_points(points_m)
-    tris = np.asarray(mesh.triangles, dtype=float)
-    centroids = tris.mean(axis=1)
-    r_max = float(np.linalg.norm(tris - centroids[:, None, :], axis=2).max())
-    tree = cKDTree(centroids)
-    best = np.full(len(pts), np.inf)
-    todo = np.arange(len(pts))
-    for k in _CANDIDATES:
-        k = min(k, len(tris))
-        dc, idx = tree.query(pts[todo], k=k)
-        dc, idx = np.reshape(dc, (len(todo), k)), np.reshape(idx, (len(todo), k))
-        d = _triangle_distances(tris[idx.ravel()], np.repeat(pts[todo], k, axis=0)).reshape(len(todo), k)
-        best[todo] = np.minimum(best[todo], d.min(axis=1))
-        proven = (k == len(tris)) | (dc[:, -1] >= best[todo] + r_max)
-        # the true distance is at least the nearest centroid's minus r_max: beyond the band, the bound suffices
-        outside_band = dc[:, 0] - r_max >= EXACT_BAND_M
-        todo = todo[~(proven | outside_band)]
-        if len(todo) == 0 or k == len(tris):
-            break
-    near = todo[best[todo] < EXACT_BAND_M]
-    if len(near):
-        _, exact, _ = trimesh.proximity.closest_point(mesh, pts[near])
-        best[near] = exact
-    return best
-
-
-def _column_parity_inside(mesh, origin_m: np.ndarray, spacing_m: float, shape: tuple[int, int, int]) -> np.ndarray:
-    """Inside test of every node of a regular grid (flattened, ij order) by ray parity along z.
-
-    Each grid column (x_i, y_j) is a ray along z, nudged by a fraction of a micrometre so that it never meets
-    an edge or a vertex exactly; a node is inside when an odd number of the mesh's triangles cross its column
-    below it (exact for a closed mesh, whatever its orientation).
-    """
-    tris = np.asarray(mesh.triangles, dtype=float)
-    nx, ny, nz = shape
-    nudge = spacing_m * np.array([1.3e-4 * np.sqrt(2.0), 1.1e-4 * np.sqrt(3.0)])
-    xy = tris[:, :, :2] - origin_m[:2] - nudge  # column (i, j) sits at (i h, j h) in these coordinates
-    lo = np.clip(np.ceil(xy.min(axis=1) / spacing_m), 0, [nx - 1, ny - 1]).astype(int)
-    hi = np.clip(np.floor(xy.max(axis=1) / spacing_m), -1, [nx - 1, ny - 1]).astype(int)
-    span = np.maximum(hi - lo + 1, 0)
-    counts = span[:, 0] * span[:, 1]
-    tri_of = np.repeat(np.arange(len(tris)), counts)
-    start = np.cumsum(counts) - counts
-    local = np.arange(int(counts.sum())) - np.repeat(start, counts)
-    width = np.maximum(span[tri_of, 1], 1)
-    ci = lo[tri_of, 0] + local // width
-    cj = lo[tri_of, 1] + local % width
-    q = np.stack([ci, cj], axis=1) * spacing_m
-    a, b, c = xy[tri_of, 0], xy[tri_of, 1], xy[tri_of, 2]
-    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
-    ok = np.abs(det) > 0.0  # triangles seen edge-on along z are never crossed
-    safe = np.where(ok, det, 1.0)
-    u = ((q[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (q[:, 1] - a[:, 1])) / safe
-    v = ((b[:, 0] - a[:, 0]) * (q[:, 1] - a[:, 1]) - (q[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])) / safe
-    hit = ok & (u > 0) & (v > 0) & (u + v < 1)
-    z = tris[tri_of, 0, 2] + u * (tris[tri_of, 1, 2] - tris[tri_of, 0, 2]) + v * (tris[tri_of, 2, 2] - tris[tri_of, 0, 2])
-    col = (ci * ny + cj)[hit]
-    zlo, zspan = origin_m[2], spacing_m * (nz - 1)
-    span_z = max(zspan, float(np.ptp(tris[:, :, 2])), 1e-9) * 2.0
-    # one sortable key per crossing and per node: column first, then height scaled into [0, 2)
-    crossings = np.sort(col * 4.0 + 2.0 * (z[hit] - zlo + span_z / 2) / (2.0 * span_z))
-    first = np.searchsorted(crossings, np.arange(nx * ny) * 4.0)
-    node_col = np.repeat(np.arange(nx * ny), nz)
-    node_z = np.tile(spacing_m * np.arange(nz), nx * ny)
-    below = np.searchsorted(crossings, node_col * 4.0 + 2.0 * (node_z + span_z / 2) / (2.0 * span_z))
-    return (below - first[node_col]) % 2 == 1
-
-
 def compound_parts_from_urdf(urdf_path: Path) -> tuple:
     """The elements of a compound object from its URDF's collision elements (object frame).
 
     Spheres come with their radius and origin; convex mesh elements are the ellipsoid hulls written by
-    objects_ycb/generate.py (translated into place, axes along the frame's, vertices at the six axis extremes,
+    `workbench.objects.ycb.geometry` (translated into place, axes along the frame's, vertices at the six axis extremes,
     shrunk by PyBullet's margin), so the true ellipsoid is centred on the hull's bounding box with semi-axes its
     half extents plus the margin.
     """
@@ -440,63 +220,6 @@ def object_mesh(spec):
     return trimesh.load(str(spec.mesh_path), force="mesh", process=False)
 
 
-#: Part of every cached grid's key: bump it when GridSDF's construction changes, so that grids built the old
-#: way are never read back.
-GRID_CACHE_VERSION = 1
-
-
-def grid_cache_key(mesh, *, spacing_m: float, padding_m: float) -> str:
-    """The cache key of a mesh's grid: SHA-256 of the construction version, the step, the padding and the mesh's
-    vertices and faces (float64 and int64 bytes), so that any change of the geometry is a new key."""
-    import hashlib
-
-    h = hashlib.sha256()
-    h.update(f"GridSDF v{GRID_CACHE_VERSION} spacing {spacing_m!r} padding {padding_m!r}".encode())
-    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
-    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
-    return h.hexdigest()
-
-
-def cached_grid_sdf(mesh, *, spacing_m: float, padding_m: float = 0.005, cache_dir: Path | None = None) -> GridSDF:
-    """The mesh's GridSDF, read from the per-user cache when it was built before, else built and cached.
-
-    Building a grid costs 2.5-27 s per meshed object (docs/scripts/gridsdf_build_time.py), paid by every worker
-    process of every collection before this cache; reading it back costs milliseconds. The cached file holds
-    the node values, origin and step exactly (float64), so a read-back grid gives the same distances bit for
-    bit. Files are written atomically (`atomic.write_atomic`), so parallel workers building the same grid
-    leave one whole file; a file that does not read back (truncated, foreign) is rebuilt and replaced.
-
-    Args:
-        mesh: a closed trimesh.Trimesh in the object's frame (m).
-        spacing_m, padding_m: as GridSDF's.
-        cache_dir: where the grids live; None: `paths.user_cache_dir()/sdf`.
-    """
-    from workbench.core import paths
-    from workbench.core.atomic import write_atomic
-
-    folder = Path(cache_dir) if cache_dir is not None else paths.user_cache_dir() / "sdf"
-    path = folder / f"{grid_cache_key(mesh, spacing_m=spacing_m, padding_m=padding_m)}.npz"
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            return GridSDF.from_grid(f["values"], f["origin_m"], float(f["spacing_m"]))
-    except FileNotFoundError:
-        pass
-    except (OSError, ValueError, KeyError, ConfigError):
-        pass  # unreadable: rebuilt and replaced below
-    sdf = GridSDF(mesh, spacing_m=spacing_m, padding_m=padding_m)
-
-    def save(tmp: Path) -> None:
-        with open(tmp, "wb") as out:
-            np.savez(out, values=sdf.values, origin_m=sdf.origin_m, spacing_m=np.float64(sdf.spacing_m))
-
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        write_atomic(path, save, sync_dir=False)
-    except OSError:
-        pass  # a read-only cache: the grid is still returned, built
-    return sdf
-
-
 @functools.lru_cache(maxsize=64)
 def sdf_for(spec) -> SDF:
     """The signed distance function of a catalog object's shape, in its own frame (cached per spec).
@@ -526,18 +249,18 @@ def sdf_for(spec) -> SDF:
         return UnionSDF(compound_parts_from_urdf(Path(spec.urdf_path)))
     if spec.shape == "mesh":
         mesh = object_mesh(spec)
-        if not mesh.is_watertight:  # small holes filled, as workbench/objects/mesh.py does for the solid
+        if not mesh.is_watertight:  # small holes filled, as `workbench.objects.mesh` does for the solid
             repaired = mesh.copy()
             repaired.fill_holes()
             mesh = repaired
-        # A mesh that is still not closed collides as its convex hull (mesh_objects.py's documented fallback),
-        # so the fingertips feel the hull too.
+        # A mesh that is still not closed collides as its convex hull (`workbench.objects.mesh`'s documented
+        # fallback), so the fingertips feel the hull too.
         return cached_grid_sdf(mesh if mesh.is_watertight else mesh.convex_hull, spacing_m=MESH_GRID_SPACING_M)
     raise ConfigError(f"no signed distance for shape {spec.shape!r}; known: sphere, ellipsoid, cylinder, box, "
                       f"cup, compound, mesh")
 
 
 __all__ = ["SDF", "SphereSDF", "BoxSDF", "CylinderSDF", "EllipsoidSDF", "CupSDF", "UnionSDF", "GridSDF",
-           "compound_parts_from_urdf", "nearest_triangle_distance", "cached_grid_sdf", "grid_cache_key", "object_mesh", "sdf_for",
-           "BULLET_MESH_MARGIN_M", "EXACT_BAND_M"]
+           "compound_parts_from_urdf", "nearest_triangle_distance", "cached_grid_sdf", "grid_cache_key",
+           "object_mesh", "sdf_for", "BULLET_MESH_MARGIN_M", "EXACT_BAND_M"]
 
