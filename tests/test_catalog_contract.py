@@ -22,8 +22,8 @@ CONFIG = TrialConfig(protocol=ProtocolConfig(stabilize_s=2.0, release_after_s=10
 
 @pytest.mark.parametrize("key", load_catalog().keys)
 def test_object_rests_in_a_closed_pinch_and_is_felt_by_both_fingertips(key):
-    with HandEnv(CONFIG) as env:
-        trial = ScriptedProtocol(env, "benchmark", stop_after="stabilize")
+    with HandEnv(CONFIG.env) as env:
+        trial = ScriptedProtocol(env, "benchmark", config=CONFIG, stop_after="stabilize")
         trial.run(key, 7)
         s = trial.sense()
         info = env.info()

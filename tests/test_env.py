@@ -87,9 +87,9 @@ def test_trials_in_a_reused_env_equal_trials_in_fresh_ones_bit_for_bit():
     config = TrialConfig()
     fresh = []
     for key, cond, seed in trials:
-        with HandEnv(config) as env:
+        with HandEnv(config.env) as env:
             fresh.append(run_trial(key, cond, seed, config=config, record_series=True, env=env))
-    with HandEnv(config) as env:
+    with HandEnv(config.env) as env:
         reused = [run_trial(key, cond, seed, config=config, record_series=True, env=env) for key, cond, seed in trials]
     default = [run_trial(key, cond, seed, config=config, record_series=True) for key, cond, seed in trials]
     # deep enough to compare: past the stabilization (whatever the outcome), with a series of every tick
@@ -242,7 +242,7 @@ def test_a_physics_step_at_which_the_explicit_tendons_diverge_fails_the_trial_an
     assert m, r.message
     assert int(m.group(2)) > HAND_OSCILLATION_RAD_S
     # the gym-facing call raises the same error
-    with HandEnv(wide) as env:
+    with HandEnv(wide.env) as env:
         env.reset(object_key="golf_ball", seed=0, observe=False)
         with pytest.raises(PhysicsDiverged, match="hand joint"):
             env.step({"thumb_proximal": 0.12, "middle_proximal": 0.12}, n_ticks=100)
@@ -302,3 +302,52 @@ def test_the_presentation_search_stepping_over_angles_finds_what_the_step_by_ste
     fast = presentations()
     monkeypatch.setattr(Hand, "fingertip_reach_m", lambda self, finger: math.inf)  # no angle stepped over
     assert repr(presentations()) == repr(fast)
+
+
+def test_the_env_config_holds_what_the_environment_needs_of_a_trials_settings():
+    """`TrialConfig.env` carries the world, the operator, the control period, the operator's grip margin and the
+    presentation's grips; the defaults agree, so `HandEnv()` is a default trial's environment."""
+    from dataclasses import replace
+
+    from workbench.protocol.config import ProtocolConfig
+    from workbench.sim.env import EnvConfig
+
+    assert TrialConfig().env == EnvConfig()
+    protocol = ProtocolConfig(control_period_s=0.01, operator_grip_n=2.0, grip_init_n=3.5, grip_squeeze_n=7.0)
+    config = replace(TrialConfig(), protocol=protocol)
+    env = config.env
+    assert (env.world, env.operator, env.catalog) == (config.world, config.operator, config.catalog)
+    assert (env.control_period_s, env.operator_grip_n, env.grip_init_n, env.grip_squeeze_n) == (0.01, 2.0, 3.5, 7.0)
+    with pytest.raises(ConfigError, match="control_period_s"):
+        EnvConfig(control_period_s=0.0)
+    with pytest.raises(ConfigError, match="operator_grip_n"):
+        EnvConfig(operator_grip_n=-1.0)
+
+
+def test_a_hand_env_takes_an_env_config_or_a_trials_settings_and_the_protocol_checks_they_agree():
+    from workbench.protocol.trial import ScriptedProtocol
+    from workbench.sim.env import EnvConfig
+
+    config = TrialConfig()
+    with HandEnv(config) as env:  # duck typing: its `env`
+        assert env.config == config.env and env.source_config is config
+        ScriptedProtocol(env, "benchmark")  # the protocol takes the settings the env was built from
+    with HandEnv(EnvConfig(control_period_s=0.01)) as env:
+        assert env.substeps == 5
+        with pytest.raises(ConfigError, match="another EnvConfig"):
+            ScriptedProtocol(env, "benchmark")  # the default trial's settings do not fit this env
+    with pytest.raises(ConfigError, match="expected an EnvConfig"):
+        HandEnv(object())
+
+
+def test_an_episodes_streams_are_the_children_of_its_seeds_sequence_in_order():
+    """`HandEnv.reset(seed=s)` draws the placement from child 0 of SeedSequence(s).spawn(12), each fingertip's
+    sensing from 1-5, the encoders from 6 and each fingertip's viewing from 7-11."""
+    from workbench.core.seeds import episode_streams
+
+    streams = episode_streams(12345)
+    got = [streams.placement, *streams.sensing, streams.encoders, *streams.viewing]
+    expected = [np.random.default_rng(s) for s in np.random.SeedSequence(12345).spawn(12)]
+    assert len(got) == 12
+    for a, b in zip(got, expected):
+        np.testing.assert_array_equal(a.random(4), b.random(4))

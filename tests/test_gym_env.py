@@ -75,3 +75,18 @@ def test_a_closing_pinch_is_rewarded_once_the_operator_lets_go():
         assert terminated and reward == 0.0
     finally:
         env.close()
+
+
+def test_registered_at_its_entry_point_with_the_pinch_task_of_a_trials_settings():
+    from workbench.protocol.config import ProtocolConfig, TrialConfig
+    from workbench.sim.pinch_task import PinchTaskConfig
+
+    assert gym.spec(ENV_ID).entry_point == "workbench.sim.gym:HandGymEnv"
+    assert TrialConfig().pinch_task == PinchTaskConfig()  # the defaults agree
+    config = TrialConfig(protocol=ProtocolConfig(contact_threshold_n=0.2, release_after_s=0.5))
+    env = HandGymEnv(config=config, max_ticks=5)
+    try:
+        assert env.task == PinchTaskConfig(contact_threshold_n=0.2, release_after_s=0.5)
+        assert env.env.config == config.env
+    finally:
+        env.close()

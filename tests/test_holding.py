@@ -18,7 +18,7 @@ pytestmark = pytest.mark.slow
 def _presented(key: str, k: int):
     """The environment after the presentation of trial k (collection seed 0), the drawn placement and the
     presentation the operator chose for it (position, orientation xyzw) and its info."""
-    env = HandEnv(TrialConfig())
+    env = HandEnv(TrialConfig().env)
     _, info = env.reset(object_key=key, seed=trial_seed(0, key, k), observe=False)
     pos, orn = info["presented_pose"]
     return env, np.array(info["placement"].position_m), np.asarray(pos), orn, info
@@ -176,7 +176,7 @@ def test_the_sponge_is_handed_over_so_that_the_squeeze_presses_only_its_fingerti
         w, hand = env.world, env.hand
         c, obj = w.client, w.object_body
         spec = env.object_spec
-        depth = w.config.softness.penetration_m(env.config.protocol.grip_squeeze_n,
+        depth = w.config.softness.penetration_m(env.config.grip_squeeze_n,
                                                 spec.contact_stiffness_n_per_m, spec.grasp_width_m)
         assert depth > 0.006  # the sponge: a soft object's fingertips sink millimetres
         w.set_object_kinematic(pos.tolist(), orn)

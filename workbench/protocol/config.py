@@ -1,8 +1,9 @@
 """What determines a trial besides its object, condition and seed: the protocol's settings (`ProtocolConfig`) and
 everything else a trial is configured by (`TrialConfig`), with units in every field name.
 
-Kept apart from the protocol that runs them, so that the environment (`workbench.sim.env`), the settings files
-(`workbench.protocol.settings`) and the protocol all read one definition without importing each other.
+Kept apart from the protocol that runs them, so that the settings files (`workbench.protocol.settings`) and the
+protocol read one definition without importing each other. The environment (`workbench.sim.env`) takes only what
+it needs, an `EnvConfig`, which `TrialConfig.env` builds (and the gymnasium adapter its `TrialConfig.pinch_task`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from typing import Literal
 from workbench.protocol.controllers import ForceControllerConfig, GripControllerConfig, PositionPinchConfig
 from workbench.core.errors import ConfigError
 from workbench.objects.catalog import catalog_file
+from workbench.sim.env import EnvConfig
+from workbench.sim.pinch_task import PinchTaskConfig
 from workbench.sim.presentation import OperatorConfig
 from workbench.sim.world import WorldConfig
 
@@ -199,6 +202,22 @@ class TrialConfig:
                 raise ConfigError.out_of_range(name, value, "a path (a non-empty string) or None")
         if self.catalog is not None:  # the absolute file, so that worker processes and Ray tasks find the same one
             object.__setattr__(self, "catalog", str(catalog_file(self.catalog)))
+
+    @property
+    def env(self) -> EnvConfig:
+        """What the environment needs of these settings (`HandEnv(config.env)`): the scene, the operator, the
+        control period, the operator's grip margin and the grips its presentation is judged at."""
+        pc = self.protocol
+        return EnvConfig(world=self.world, operator=self.operator, control_period_s=pc.control_period_s,
+                         operator_grip_n=pc.operator_grip_n, grip_init_n=pc.grip_init_n,
+                         grip_squeeze_n=pc.grip_squeeze_n, catalog=self.catalog)
+
+    @property
+    def pinch_task(self) -> PinchTaskConfig:
+        """The gymnasium adapter's task at these settings' thresholds (`workbench.sim.gym.HandGymEnv`)."""
+        pc = self.protocol
+        return PinchTaskConfig(contact_threshold_n=pc.contact_threshold_n, release_after_s=pc.release_after_s,
+                               drop_distance_m=pc.drop_distance_m)
 
     def to_dict(self) -> dict:
         return asdict(self)

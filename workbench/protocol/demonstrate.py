@@ -85,8 +85,8 @@ def judge_candidate(object_key: str, placement_seed: int, alpha_ref: float, thet
                     criteria: StabilityCriteria = StabilityCriteria()) -> dict:
     """Grasp, stabilize with the given targets, perturb, and measure the stability criteria."""
     config = config or TrialConfig()
-    env = HandEnv(config)
-    trial = ScriptedProtocol(env, "benchmark", targets=(alpha_ref, theta_np), stop_after="stabilize")
+    env = HandEnv(config.env)
+    trial = ScriptedProtocol(env, "benchmark", config=config, targets=(alpha_ref, theta_np), stop_after="stabilize")
     row = {"object": object_key, "placement_seed": placement_seed, "alpha_ref_rad": alpha_ref,
            **{f"{m}_rad": v for m, v in theta_np.items()}}
     try:

@@ -73,7 +73,7 @@ class TrialFailed(Exception):
 class ScriptedProtocol:
     """The paper's exploratory protocol as a scripted policy over a `HandEnv`: one method per phase.
 
-        env = HandEnv(config)
+        env = HandEnv(config.env)
         protocol = ScriptedProtocol(env, "stabilized", config=config)
         protocol.run("tennis_ball", seed=3)     # raises TrialFailed with a status when the trial ends early
         protocol.features                        # the 45 features of an ok trial
@@ -84,7 +84,8 @@ class ScriptedProtocol:
     Args:
         env: the environment (reused across trials: each `run` resets it).
         condition: "stabilized" or "benchmark".
-        config: the trial's settings (default: the env's).
+        config: the trial's settings (default: those the env was built from, else `TrialConfig()`); its `env`
+            must be the env's config.
         record_series: keep one row per control tick in `rows`.
         on_tick: called as on_tick(protocol, row) at every control tick (live viewers).
         targets: (alpha_ref_rad, {motor: rad}) overriding both conditions' targets (demonstrations).
@@ -98,7 +99,9 @@ class ScriptedProtocol:
                  record_series: bool = False, on_tick=None, targets=None, stop_after: str | None = None):
         if condition not in CONDITIONS:
             raise ConfigError(f"unknown condition {condition!r}; expected one of {', '.join(CONDITIONS)}")
-        config = config or env.config
+        config = config or (env.source_config if isinstance(env.source_config, TrialConfig) else TrialConfig())
+        if config.env != env.config:
+            raise ConfigError("ScriptedProtocol: the env was built with another EnvConfig than the trial's config.env")
         self.env = env
         self.condition = condition
         self.cfg = config
@@ -553,11 +556,11 @@ def _thread_env(config: TrialConfig) -> HandEnv:
     """This thread's reusable headless HandEnv for `config` (the previous one is closed when the config
     changes)."""
     env = getattr(_THREAD, "env", None)
-    if env is not None and env.config != config:
+    if env is not None and env.config != config.env:
         env.close()
         env = None
     if env is None or env.world.client < 0:
-        env = _THREAD.env = HandEnv(config)
+        env = _THREAD.env = HandEnv(config.env)
     return env
 
 
@@ -579,7 +582,7 @@ def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig
             `ScriptedProtocol` (its `env`, `phase`, `phase_end`, `features`) and the series row (a dict).
         env: run in this environment (reset for the trial, left open: one client reused across trials gives
             bit-identical results, tests/test_env.py); None: a new one, closed at the end. Its config must be
-            `config`.
+            `config.env`.
     """
     wall0 = time.perf_counter()
     own = env is None and gui
@@ -587,12 +590,12 @@ def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig
         # one client and hand per thread, reused across trials (a reset rebuilds the scene as a fresh client has
         # it: the same results, bit for bit, tests/test_env.py), so a worker process does not start a client and
         # load the hand for every trial
-        env = HandEnv(config or TrialConfig(), gui=True) if gui else _thread_env(config or TrialConfig())
-    elif config is not None and config != env.config:
+        env = HandEnv((config or TrialConfig()).env, gui=True) if gui else _thread_env(config or TrialConfig())
+    elif config is not None and config.env != env.config:
         raise ConfigError("run_trial: the env was built with another config than the trial's; build a HandEnv "
                           "with this config")
     try:
-        trial = ScriptedProtocol(env, condition, record_series=record_series, on_tick=on_tick)
+        trial = ScriptedProtocol(env, condition, config=config, record_series=record_series, on_tick=on_tick)
         status, message = "ok", ""
         try:
             trial.run(object_key, seed)

@@ -6,13 +6,14 @@
     obs = env.observe()                                         # taxels, force estimates, encoders, motors, time
     env.close()
 
-One control tick is `ProtocolConfig.control_period_s` (20 ms, the iCub's controller period); the physics steps at
+One control tick is `EnvConfig.control_period_s` (20 ms, the iCub's controller period); the physics steps at
 `PhysicsConfig.time_step_s` (2 ms) in between. `reset` draws the operator's placement and every sensor's noise
-from streams spawned from its seed, so the same seed and the same commands give a bit-identical episode, in a
-fresh environment or in one reused across episodes (one PyBullet client per HandEnv, emptied and rebuilt at each
-reset). The observation holds only what the robot senses; ground truth (the object's pose and speed, the solver's
-contact forces) is apart, in `info()`. The paper's exploratory protocol is a scripted policy over this class
-(`workbench.protocol.trial`); `workbench.sim.gym` wraps it for gymnasium.
+from streams spawned from its seed (`workbench.core.seeds.episode_streams`), so the same seed and the same commands
+give a bit-identical episode, in a fresh environment or in one reused across episodes (one PyBullet client per
+HandEnv, emptied and rebuilt at each reset). The observation holds only what the robot senses; ground truth (the
+object's pose and speed, the solver's contact forces) is apart, in `info()`. The operator's presentation (its
+distribution and its search) is `workbench.sim.presentation`. The paper's exploratory protocol is a scripted
+policy over this class (`workbench.protocol.trial`); `workbench.sim.gym` wraps it for gymnasium.
 """
 
 from __future__ import annotations
@@ -24,44 +25,71 @@ from typing import Mapping, Sequence
 import numpy as np
 from workbench.core.bullet import pybullet as p
 
-from workbench.sim import tactile
-from workbench.protocol.controllers import object_position_rad
 from workbench.core.errors import ConfigError, SimulationError
-from workbench.protocol.features import ENCODER_CHANNELS
+from workbench.core.seeds import check_seed, episode_streams
+from workbench.objects.catalog import catalog_file, open_catalog
+from workbench.sim import presentation, tactile
 from workbench.sim.hand import MOTORS, VOLTAGE_MOTORS
-from workbench.objects.catalog import open_catalog
-from workbench.sim.presentation import Placement, draw_placement, level_orientation, square_orientation
-from workbench.protocol.results import check_seed
-from workbench.protocol.config import TrialConfig
-from workbench.sim.world import HAND_BASE_ORIENTATION_XYZW, HAND_BASE_POSITION_M, World
+from workbench.sim.object_position import object_position_rad
+from workbench.sim.observation import Frame, Observation
+# the operator's presentation: what `reset` draws and searches with (re-exported: callers import them from here)
+from workbench.sim.presentation import (ANTIPODAL, CARRIES_WEIGHT, FITS, HANG_M, NO_FIT, OPEN_POSE, PINCH_FINGERS,
+                                        PREVIEW_COARSE_STEP_RAD, PREVIEW_GAP_RANGE_M, PREVIEW_SPARE_M,
+                                        PREVIEW_STEP_RAD, OperatorConfig, Placement, draw_placement,
+                                        level_orientation, pinch_is_antipodal, square_orientation)
+from workbench.sim.tactile import PAD_POINT_TAXEL_M
+from workbench.sim.world import HAND_BASE_ORIENTATION_XYZW, HAND_BASE_POSITION_M, World, WorldConfig
 
-#: The open hand (motor angles, rad): thumb opposed, distal joints slightly flexed, the pinch aperture about 90 mm.
-OPEN_POSE: dict[str, float] = {
-    "adduction": 0.0, "thumb_opposition": 1.33, "thumb_proximal": 0.0, "thumb_distal": 0.4,
-    "index_proximal": 0.0, "index_distal": 0.0, "middle_proximal": 0.2, "middle_distal": 0.4, "ring_little": 0.0,
-}
-#: A point on the fingertip pad (taxel frame, m): between taxels 1 and 6, on the cover's surface.
-PAD_POINT_TAXEL_M = np.array([-0.0122, 0.0065, 0.0])
-PINCH_FINGERS = ("thumb", "middle")
+__all__ = ["ANTIPODAL", "CARRIES_WEIGHT", "FINGERTIP_ORDER", "FITS", "HAND_OSCILLATION_RAD_S", "HANG_M", "NO_FIT",
+           "OPEN_POSE", "PAD_POINT_TAXEL_M", "PINCH_FINGERS", "PREVIEW_COARSE_STEP_RAD", "PREVIEW_GAP_RANGE_M",
+           "PREVIEW_SPARE_M", "PREVIEW_STEP_RAD", "RECENT_TICKS", "CommandRecord", "EnvConfig", "Frame", "HandEnv",
+           "Observation", "PhysicsDiverged", "pinch_is_antipodal"]
+
 FINGERTIP_ORDER = ("thumb", "index", "middle", "ring", "little")
-#: The presented object's centre sits at least this far below the fingertips' touch line (m): a pinched object
-#: is a pendulum about the pinch axis, stable only with its centre of mass below it; 2 mm covers the shift of
-#: the contact centroid as the covers compress under the grip (about 1 mm at 3 N).
-HANG_M = 0.002
-#: Joint increment of the kinematic approach preview (rad): 0.5 mm of fingertip travel at 65 mm from the joint.
-PREVIEW_STEP_RAD = 0.008
-#: The preview first closes in steps of this (rad, 2.6 mm of fingertip travel: less than any object's width).
-PREVIEW_COARSE_STEP_RAD = 0.04
-#: The preview steps over the grid angles at which its fingertip cannot yet touch: those it reaches moving less than
-#: its gap to the object less this (m, for Bullet's collision margins; `Hand.fingertip_reach_m` bounds the move);
-#: within this range (m) the gap is measured, beyond it taken as this.
-PREVIEW_SPARE_M = 0.0002
-PREVIEW_GAP_RANGE_M = 0.05
-#: A presentation's rank in the operator's search (`HandEnv.clear_of_hand`): no fit; only the two fingertips
-#: reach the object; and its pinch is antipodal; and the pinch also carries the object's weight.
-NO_FIT, FITS, ANTIPODAL, CARRIES_WEIGHT = 0, 1, 2, 3
 #: Ground-truth object positions kept for `info()["recent_object_positions_m"]` (control ticks).
 RECENT_TICKS = 20
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """What the environment needs: the scene, the operator, the control period, and the grips the operator's
+    presentation is judged at. The defaults are a default trial's (`workbench.protocol.config.TrialConfig.env`
+    builds the one of a trial's settings).
+
+    Attributes:
+        world: the scene: physics, foam softness, the hand, the tactile sensors.
+        operator: how the operator places the object.
+        control_period_s: one control tick (s), rounded to whole physics steps (`HandEnv.dt_ctrl_s`).
+        operator_grip_n: the operator's hand holds the object with at most its weight plus this force (N).
+        grip_init_n: the grip each fingertip presses with once the operator has let go (N, the protocol's
+            stabilization grip): the presentation search wants a pinch that carries the object's weight at it.
+        grip_squeeze_n: the strongest grip the fingertips will press with (N, the protocol's squeeze): the search
+            previews the fingertips pressed as deep.
+        catalog: a user catalog folder or its catalog.json, extending the built-in objects (stored as the absolute
+            path of the file); unset: the built-in objects only.
+    """
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
+    control_period_s: float = 0.02
+    operator_grip_n: float = 3.0
+    grip_init_n: float = 4.0
+    grip_squeeze_n: float = 6.0
+    catalog: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("control_period_s", "grip_init_n", "grip_squeeze_n"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError.out_of_range(name, v, "a finite value > 0")
+        if not (isinstance(self.operator_grip_n, (int, float)) and math.isfinite(self.operator_grip_n)
+                and self.operator_grip_n >= 0):
+            raise ConfigError.out_of_range("operator_grip_n", self.operator_grip_n, "a finite value >= 0 (N)")
+        if self.catalog is not None:
+            if not (isinstance(self.catalog, str) and self.catalog.strip()):
+                raise ConfigError.out_of_range("catalog", self.catalog, "a path (a non-empty string) or None")
+            # the absolute file, so that worker processes find the same one
+            object.__setattr__(self, "catalog", str(catalog_file(self.catalog)))
 
 
 @dataclass(frozen=True)
@@ -81,44 +109,6 @@ class CommandRecord:
     torque_limits_n_m: Mapping[str, float] = field(default_factory=dict)
 
 
-def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: float = 1.0,
-                       weight_n: float = 0.0) -> bool:
-    """Whether a two-finger pinch can hold: each fingertip's push lies inside its friction cone.
-
-    Two soft fingers hold an object against small loads only if the line joining their contacts lies within
-    the friction cone (half-angle atan(mu)) at each (Nguyen 1988, "Constructing force-closure grasps", IJRR
-    7(3)). A fingertip that meets a shoulder of a curved object or the edge of a thin one presses along a
-    normal tilted past atan(mu) and squeezes the object out of the pinch: the rubber duck pinched above its
-    belly's widest section was dropped in 4 of 20 trials of each condition that way (docs/holding.md).
-
-    With `weight_n` > 0 the pinch must also carry the object's weight once the operator lets go: each fingertip
-    pushes `grip_n` along the touch line and carries half the weight (straight up, world z; the two equal,
-    symmetric covers share the tangential load equally), and that sum must lie inside its cone. A pinch on the
-    cone's edge holds with no load and slides under the weight (the gelatin box pinched with one fingertip on
-    its rounded edge, docs/holding.md); with `weight_n` = 0 this is Nguyen's condition alone.
-
-    Args:
-        touches: the thumb's and the middle fingertip's closest points to the object, as PyBullet's
-            `getClosestPoints(object, hand, ...)` returns them (positionOnB [6] on the fingertip,
-            contactNormalOnB [7] pointing from the fingertip toward the object: the direction it pushes).
-        friction: the effective friction coefficient of the fingertip against the object.
-        grip_n: the normal force each fingertip presses with when the pinch carries the weight (N).
-        weight_n: the object's weight (N).
-    """
-    (thumb_cp, middle_cp) = touches
-    line = np.asarray(middle_cp[6], float) - np.asarray(thumb_cp[6], float)
-    length = float(np.linalg.norm(line))
-    if length < 1e-9:
-        return False
-    line /= length
-    lift = np.array([0.0, 0.0, 0.5 * weight_n])
-    cos_cone = math.cos(math.atan(friction))
-    for push, cp in ((grip_n * line + lift, thumb_cp), (-grip_n * line + lift, middle_cp)):
-        if float(np.asarray(cp[7], float) @ push) < cos_cone * float(np.linalg.norm(push)):
-            return False
-    return True
-
-
 class PhysicsDiverged(SimulationError):
     """During `HandEnv.step`, the object's state became non-finite or faster than 10 m/s, or a motor- or
     tendon-driven joint oscillated at the physics step's own period (HAND_OSCILLATION_RAD_S)."""
@@ -133,80 +123,40 @@ class PhysicsDiverged(SimulationError):
 HAND_OSCILLATION_RAD_S = 50.0
 
 
-@dataclass(frozen=True)
-class Observation:
-    """What the robot senses at one control tick, and what it computes from that alone.
-
-    Attributes:
-        time_s: simulated time (s).
-        taxels_counts: fingertip -> its 12 taxel responses (raw counts 0..255, shape (12,)), for the fingertips
-            read (`HandEnv.observe(fingertips=...)`; all five by default).
-        force_n: fingertip -> the paper's force estimate ||sum_i s_i n_i|| / K_cal (N), same keys.
-        encoders_deg: the 15 hall-effect channels, `features.ENCODER_CHANNELS` order, shape (15,) (deg).
-        motor_positions_rad: the 9 motors' own angles, `hand.MOTORS` order, shape (9,) (rad).
-        voltage_commands: the latched duty cycles of the 3 proximal motors, `hand.VOLTAGE_MOTORS` order (3,).
-        contact_m: thumb and middle contact points (world, m), from the taxel centroids and forward kinematics
-            of the encoders, shape (2, 3).
-        object_position_rad: alpha_o (paper, Fig. 2) from `contact_m` and the sensed proximal joint axes (rad).
-        pinch_width_m: d, the distance between the two contact points (m).
-    """
-
-    time_s: float
-    taxels_counts: Mapping[str, np.ndarray]
-    force_n: Mapping[str, float]
-    encoders_deg: np.ndarray
-    motor_positions_rad: np.ndarray
-    voltage_commands: np.ndarray
-    contact_m: np.ndarray
-    object_position_rad: float
-    pinch_width_m: float
-
-    def encoders(self, channels: Sequence[str]) -> np.ndarray:
-        """The named encoder channels (deg), in the order given."""
-        index = {c: i for i, c in enumerate(ENCODER_CHANNELS)}
-        return np.array([self.encoders_deg[index[c]] for c in channels])
-
-    def motor(self, name: str) -> float:
-        """One motor's angle (rad)."""
-        return float(self.motor_positions_rad[MOTORS.index(name)])
-
-
-@dataclass(frozen=True)
-class Frame:
-    """What a viewer draws: the hand's links and the object, ground truth.
-
-    Attributes:
-        time_s: simulated time (s).
-        links: link name (`r_hand`, `r_hand_thumb_0`, ...) -> world pose (7,): position (m), quaternion xyzw.
-        object_pose: the object's own frame in the world (7,): position (m), quaternion xyzw; NaN without object.
-    """
-
-    time_s: float
-    links: Mapping[str, np.ndarray]
-    object_pose: np.ndarray = field(default_factory=lambda: np.full(7, np.nan))
-
-
 class HandEnv:
     """The simulated iCub hand and one presented object, stepped at the control period.
 
     Args:
-        config: the trial's settings (`protocol.TrialConfig`; default: the defaults).
+        config: what the environment needs (`EnvConfig`; default: the defaults). A richer settings object whose
+            `env` attribute is an EnvConfig is taken too, by duck typing (the protocol's
+            `workbench.protocol.config.TrialConfig`, so that `HandEnv(trial_config)` keeps working): the
+            environment uses its `env`, and keeps the object itself as `source_config`.
         gui: open PyBullet's own window (needs a display).
+
+    Attributes:
+        config: the `EnvConfig` in use.
+        source_config: what the constructor was given: that EnvConfig, or the settings object it came from.
 
     Commands (`step`, `command`): a mapping motor -> value; the 3 proximal motors (`hand.VOLTAGE_MOTORS`) take a
     PWM duty cycle in [-1, 1], the 6 others a motor angle (rad, clipped to its range). Commands are latched: a
     motor left out keeps its last command.
     """
 
-    def __init__(self, config: "TrialConfig | None" = None, *, gui: bool = False):
-        if config is None:
-
-            config = TrialConfig()
-        self.config = config
+    def __init__(self, config: EnvConfig | None = None, *, gui: bool = False):
+        source = EnvConfig() if config is None else config
+        if not isinstance(source, EnvConfig):
+            config = getattr(source, "env", None)
+            if not isinstance(config, EnvConfig):
+                raise ConfigError(f"HandEnv: config of type {type(source).__name__}; expected an EnvConfig, or "
+                                  "settings whose `env` is one (a TrialConfig)")
+        else:
+            config = source
+        self.config: EnvConfig = config
+        self.source_config = source
         self.world = World(config.world, gui=gui)
         self.tactile_config = config.world.tactile
         dt = config.world.physics.time_step_s
-        self.substeps = max(1, int(round(config.protocol.control_period_s / dt)))
+        self.substeps = max(1, int(round(config.control_period_s / dt)))
         self.dt_ctrl_s = self.substeps * dt
         self.seed: int | None = None
         self.spec = None
@@ -237,8 +187,8 @@ class HandEnv:
         """Open the hand and have the operator present an object, as in the protocol's first two phases.
 
         The hand opens (`OPEN_POSE`, one physics step); the operator draws a placement from the seed's
-        placement stream (`operator.draw_placement`), moves it clear of every link but the two fingertips
-        (`clear_of_hand`) and holds it there with a hand of limited strength; one physics step.
+        placement stream (`presentation.draw_placement`), moves it clear of every link but the two fingertips
+        (`presentation.clear_of_hand`) and holds it there with a hand of limited strength; one physics step.
 
         Args:
             object_key: catalog key (built-in objects, and the config's user catalog).
@@ -248,7 +198,7 @@ class HandEnv:
 
         Returns:
             (observation or None, info): the first observation and `info()` plus "placement" (the drawn
-            `operator.Placement`), "presented_pose" (position (3,) m, orientation xyzw: where the operator holds
+            `presentation.Placement`), "presented_pose" (position (3,) m, orientation xyzw: where the operator holds
             it), "presentation_move_m" (how far from the drawn pose), "presentation_antipodal" (whether its pinch
             is antipodal, `pinch_is_antipodal`) and "opened_s" (the time the hand was open).
 
@@ -261,15 +211,13 @@ class HandEnv:
             self.world.reset()  # the same client, emptied and rebuilt as a fresh one is
         self._episodes += 1
         self.seed, self.spec = seed, spec
-        # One seed, independent streams: the operator's placement (child 0), each fingertip's sensor noise for the
-        # reads the robot decides on (1-5), the encoders' noise (6), and each fingertip's noise for reads made
-        # only for a recording or a viewer (7-11), so that watching an episode never changes its draws. Children
-        # are appended, never reordered: spawn(n) begins with the children of spawn(m < n).
-        seqs = np.random.SeedSequence(seed).spawn(12)
-        self.rng = np.random.default_rng(seqs[0])
-        self.noise_rng = {f: np.random.default_rng(s) for f, s in zip(FINGERTIP_ORDER, seqs[1:6])}
-        self.encoder_rng = np.random.default_rng(seqs[6])
-        self.view_noise_rng = {f: np.random.default_rng(s) for f, s in zip(FINGERTIP_ORDER, seqs[7:12])}
+        # one seed, independent streams: the placement, each fingertip's sensing, the encoders, each fingertip's
+        # reads for a recording or a viewer (so that watching an episode never changes its draws)
+        streams = episode_streams(seed)
+        self.rng = streams.placement
+        self.noise_rng = dict(zip(FINGERTIP_ORDER, streams.sensing))
+        self.encoder_rng = streams.encoders
+        self.view_noise_rng = dict(zip(FINGERTIP_ORDER, streams.viewing))
         self._recent = []
         self._push = None
         w, hand = self.world, self.world.hand
@@ -286,7 +234,7 @@ class HandEnv:
                                         level_xyzw=level_orientation(self.placement, thumb_pad, middle_pad),
                                         square_xyzw=square_orientation(*closed))
         w.hold_object(*held, max_force_n=spec.mass_kg * self.config.world.physics.gravity_m_s2
-                      + self.config.protocol.operator_grip_n)
+                      + self.config.operator_grip_n)
         w.step(1)
         info = self.info()
         info.update({"placement": self.placement, "presentation_move_m": move, "opened_s": opened,
@@ -483,206 +431,29 @@ class HandEnv:
             if len(self._recent) > RECENT_TICKS:
                 del self._recent[0]
 
-    # -- the operator's presentation (kinematic previews, ground truth geometry) ------------------------------
+    # -- the operator's presentation (`workbench.sim.presentation`: kinematic previews, ground-truth geometry) -----
     def pad_points(self) -> tuple[np.ndarray, np.ndarray]:
-        """The thumb's and middle's pad points (world, m), from PyBullet's link poses."""
-        hand, out = self.world.hand, []
-        for f in PINCH_FINGERS:
-            pos, orn = hand.link_pose(hand.fingertip_links[f])
-            rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
-            out.append(pos + rot @ (tactile.TAXEL_TO_LINK @ PAD_POINT_TAXEL_M))
-        return out[0], out[1]
+        """The thumb's and middle's pad points (world, m), from PyBullet's link poses (`presentation.pad_points`)."""
+        return presentation.pad_points(self.world.hand)
 
     def gap_m(self, finger: str) -> float:
-        """Distance (m) between a fingertip and the object (0 when touching): ground truth."""
-        w = self.world
-        cps = p.getClosestPoints(w.object_body, w.hand.body, 1.0, linkIndexB=w.hand.fingertip_links[finger],
-                                 physicsClientId=w.client)
-        return max(0.0, min((cp[8] for cp in cps), default=math.inf))
+        """Distance (m) between a fingertip and the object (0 when touching): ground truth (`presentation.gap_m`)."""
+        return presentation.gap_m(self.world, finger)
 
     def closed_pads(self, width_m: float) -> tuple[np.ndarray, np.ndarray]:
-        """The thumb's and middle's pad points (world, m) with both proximal joints closed (kinematically, in
-        PREVIEW_STEP_RAD steps) until the pads are `width_m` apart. The hand is put back in its open pose."""
-        hand = self.world.hand
-        pose = dict(OPEN_POSE)
-        for i in range(400):
-            thumb, middle = self.pad_points()
-            if np.linalg.norm(middle - thumb) <= width_m:
-                break
-            for m in ("thumb_proximal", "middle_proximal"):
-                pose[m] = min(hand.motor_limits[m][1], pose[m] + PREVIEW_STEP_RAD)
-            if i == 0:  # every joint at rest in the pose once, then only the two closing motors move
-                hand.reset(pose)
-            else:
-                for m in ("thumb_proximal", "middle_proximal"):
-                    hand.reset_motor(m, pose[m])
-        hand.reset(OPEN_POSE)
-        return thumb, middle
+        """The pad points with both proximal joints closed until they are `width_m` apart; the hand is put back
+        open (`presentation.closed_pads`)."""
+        return presentation.closed_pads(self.world.hand, width_m)
 
     def clear_of_hand(self, position: np.ndarray, orientation_xyzw, level_xyzw=None,
                       square_xyzw=None) -> tuple[tuple[np.ndarray, tuple], float]:
-        """Present the object so that only the thumb and middle fingertips will reach it.
-
-        The operator holds the object between the fingertips, not against the palm or the phalanges. A
-        candidate pose must clear both open fingertips by 1 mm; then the hand's closing is previewed
-        kinematically: thumb and middle proximal joints close, each on its own, until its fingertip touches the
-        object (the approach stops the finger there); then every hand link other than the two fingertips must
-        clear the object (else a phalanx meets it first and blocks the fingertip), and the object's centre must
-        hang at least HANG_M below the line through the two touch points.
-
-        The operator tries an orientation and the same turned by +-90 deg about the pinch axis, moving the object
-        out, perpendicular to the pinch axis (mostly down, away from the palm), in 1 mm steps up to 40 mm, and
-        stops each at the smallest move whose pinch is antipodal (`pinch_is_antipodal`: the touch line inside
-        both friction cones; `presentation_antipodal` says whether the presentation is); moved further, an
-        object is pinched nearer its edge (a tall can is held lying under the fingers, not through the palm,
-        and large boxes are pinched near an edge, as a person hands them over). Of these it wants one whose
-        pinch also carries the object's weight: previewed pressed as deep as the protocol's strongest grip, the
-        squeeze's, presses the fingertips in (`SoftnessConfig.penetration_m`: 6.5 mm in the sponge, 0.03 mm in a
-        rigid box), no other hand link touching the object there, each fingertip pushing the stabilization grip
-        along the touch line plus half the weight up inside its cone. The
-        orientations, in turn until one carries the weight: the drawn one; levelled (`level_xyzw`: the drawn
-        yaw without its roll and pitch, as a person straightens a thin sponge whose tilt put a fingertip over
-        its edge); squared (`square_xyzw`: the object's pinch axis on the line between the pads as they close
-        to its width, no roll, pitch or yaw, as a person hands a slippery box over with its faces square to
-        the fingertips: the drawn yaw alone, up to 15 deg, tilts the touch line past the gelatin box's 16.7 deg
-        cone). Without one that carries the weight it takes an antipodal pinch (the drawn orientation first,
-        then the smallest move); without that, the smallest move that fits (a thin box pinched near its corner
-        by fingertips at different heights). The hand is put back in its open pose afterwards.
-
-        The preview used to close both fingers until the two pad points were the object's width apart; the
-        fingertips' rounded covers then sank 5-10 mm into the object and the middle phalanx overlapped it, so
-        the object was moved 14-20 mm further out than needed and the fingertips met it near its top edge:
-        the cause of most failed trials (docs/holding.md).
+        """The operator's search for the presented object (`presentation.clear_of_hand`), at this environment's
+        grips; sets `presentation_antipodal`.
 
         Returns:
             ((position (3,), orientation xyzw) of the presentation, the move it needed (m; NaN: none fitted)).
         """
-        from scipy.spatial.transform import Rotation
-
-        w = self.world
-        hand, c, obj = w.hand, w.client, w.object_body
-        thumb_pad, middle_pad = self.pad_points()
-        axis = (middle_pad - thumb_pad) / np.linalg.norm(middle_pad - thumb_pad)
-        out = position - hand.link_position_base()
-        out -= (out @ axis) * axis
-        out /= np.linalg.norm(out)
-        tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
-        others = frozenset([-1] + [j for j in hand.link_index.values() if j not in tips])
-        reach = {f: hand.fingertip_reach_m(f) for f in PINCH_FINGERS}
-        hand.reset(OPEN_POSE)
-
-        def near(link: int, gap_m: float) -> bool:
-            return bool(p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c))
-
-        def any_near(links: frozenset, gap_m: float) -> bool:
-            """Whether any of these links is within gap_m of the object: one query of the whole hand, the
-            same pairs as one query per link."""
-            return any(cp[4] in links for cp in p.getClosestPoints(obj, hand.body, gap_m, physicsClientId=c))
-
-        def gap(link: int) -> float:
-            cps = p.getClosestPoints(obj, hand.body, PREVIEW_GAP_RANGE_M, linkIndexB=link, physicsClientId=c)
-            return min((cp[8] for cp in cps), default=PREVIEW_GAP_RANGE_M)
-
-        def deepest(link: int):
-            """The link's deepest point on the object (PyBullet's closest-point tuple); None when apart."""
-            cps = p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=link, physicsClientId=c)
-            return min(cps, key=lambda cp: cp[8]) if cps else None
-
-        def fits() -> int:
-            """Preview the approach at the object's current pose: both fingertips touch, nothing else does.
-            Returns the presentation's rank: NO_FIT, FITS, ANTIPODAL or CARRIES_WEIGHT."""
-            pose = dict(OPEN_POSE)
-            # only the two proximal motors move in the preview: the rest of the hand stays as the search's first
-            # reset left it, open
-            for f in PINCH_FINGERS:
-                hand.reset_motor(f"{f}_proximal", pose[f"{f}_proximal"])
-            if any(near(hand.fingertip_links[f], 0.001) for f in PINCH_FINGERS):
-                return NO_FIT  # handed between the open fingertips, not against one (it would start pressed)
-            for f in PINCH_FINGERS:
-                motor, tip = f"{f}_proximal", hand.fingertip_links[f]
-                hi = hand.motor_limits[motor][1]
-                for step in (PREVIEW_COARSE_STEP_RAD, PREVIEW_STEP_RAD):  # coarse, then back one step and fine
-                    if step == PREVIEW_STEP_RAD and pose[motor] > OPEN_POSE[motor]:
-                        pose[motor] = max(OPEN_POSE[motor], pose[motor] - PREVIEW_COARSE_STEP_RAD)
-                        hand.reset_motor(motor, pose[motor])
-                    while not near(tip, 0.0):
-                        # the grid angles ahead at which the fingertip cannot touch yet (it moves at most reach[f]
-                        # per radian): stepped over without a query, the same angles in the same additions
-                        for _ in range(max(0, int((gap(tip) - PREVIEW_SPARE_M) / (reach[f] * step)))):
-                            if pose[motor] >= hi:
-                                break
-                            pose[motor] = min(hi, pose[motor] + step)
-                        if pose[motor] >= hi:
-                            hand.reset_motor(motor, pose[motor])  # the hand left as the step-by-step scan leaves it
-                            return NO_FIT  # this fingertip closes past the object
-                        pose[motor] = min(hi, pose[motor] + step)
-                        hand.reset_motor(motor, pose[motor])
-            if any_near(others, 0.001):
-                return NO_FIT
-            # the object must hang from the pinch: its centre (its centre of mass, uniform primitives) at least
-            # HANG_M below the line through the two touch points, else it balances on the fingertips and
-            # topples about the pinch axis (the wood cube, pinched below its centre)
-            touches = [deepest(hand.fingertip_links[f]) for f in PINCH_FINGERS]  # both touch: each closed until near
-            touch_z = [cp[5][2] for cp in touches]
-            if w.object_pose()[0][2] > float(np.mean(touch_z)) - HANG_M:
-                return NO_FIT
-            if not pinch_is_antipodal(touches, self.spec.friction):
-                return FITS
-            # pressed: each fingertip closed on until it sinks as deep as the squeeze's grip presses it (a soft
-            # object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then turns
-            # toward its top or bottom face: the sponge squeezed out over its 14 mm edge)
-            pressed = []
-            for f, point in zip(PINCH_FINGERS, touches):
-                motor, tip = f"{f}_proximal", hand.fingertip_links[f]
-                hi = hand.motor_limits[motor][1]
-                while -point[8] < depth_m and pose[motor] < hi:
-                    pose[motor] = min(hi, pose[motor] + PREVIEW_STEP_RAD)
-                    hand.reset_motor(motor, pose[motor])
-                    point = deepest(tip)
-                    if point is None:
-                        return ANTIPODAL  # the pressed fingertip passes the object: it would slide off it
-                pressed.append(point)
-            if any_near(others, 0.0):
-                # a phalanx reaches the object once the fingertips have sunk in (the thumb's middle phalanx on the
-                # sponge's top face): it pushes the object where no force sensor sees it
-                return ANTIPODAL
-            if pinch_is_antipodal(pressed, self.spec.friction, grip_n=grip_n, weight_n=weight_n):
-                return CARRIES_WEIGHT
-            return ANTIPODAL
-
-        # per orientation, the smallest move that gives an antipodal pinch (else the smallest that fits); among
-        # those the highest rank (CARRIES_WEIGHT > ANTIPODAL > FITS), then a drawn orientation before a levelled
-        # one before a squared one, then the smallest move
-        grip_n = self.config.protocol.grip_init_n
-        weight_n = self.spec.mass_kg * self.config.world.physics.gravity_m_s2
-        # as deep as the squeeze presses: a pinch judged at the 4 N grip alone put the sponge's fingertips on its
-        # edges' rims, which the 6 N squeeze pressed over them (docs/holding.md)
-        depth_m = self.config.world.softness.penetration_m(self.config.protocol.grip_squeeze_n,
-                                                           self.spec.contact_stiffness_n_per_m,
-                                                           self.spec.grasp_width_m)
-        best = None  # (sort key, position, orientation)
-        tries = [(0, orientation_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
-        for group, xyzw in ((1, level_xyzw), (2, square_xyzw)):
-            if xyzw is not None:
-                tries += [(group, xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
-        for group, drawn, turn in tries:
-            if group and best is not None and best[0][0] == -CARRIES_WEIGHT and best[0][1] < group:
-                break  # levelled, then squared, only when what came before gives no pinch that carries the weight
-            orn = tuple((Rotation.from_rotvec(turn * axis) * Rotation.from_quat(drawn)).as_quat())
-            for k in range(41):
-                if best is not None and best[0][0] == -CARRIES_WEIGHT and k >= best[0][2]:
-                    break
-                pos = position + 0.001 * k * out
-                w.set_object_kinematic(pos.tolist(), orn)
-                w.detect_collisions()
-                rank = fits()
-                key = (-rank, group, k)
-                if rank and (best is None or key < best[0]):
-                    best = (key, pos, orn)
-                if rank >= ANTIPODAL:
-                    break  # this orientation's smallest antipodal move: moved further, it is pinched nearer an edge
-        self.presentation_antipodal = best is not None and -best[0][0] >= ANTIPODAL
-        hand.reset(OPEN_POSE)
-        if best is None:
-            return (position + 0.04 * out, tuple(orientation_xyzw)), math.nan
-        return (best[1], best[2]), 0.001 * best[0][2]
+        held, move, self.presentation_antipodal = presentation.clear_of_hand(
+            self.world, self.spec, position, orientation_xyzw, grip_n=self.config.grip_init_n,
+            press_grip_n=self.config.grip_squeeze_n, level_xyzw=level_xyzw, square_xyzw=square_xyzw)
+        return held, move

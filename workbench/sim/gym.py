@@ -18,7 +18,7 @@ motors' angles (rad), the time (s), and what the robot computes from these alone
 (rad) and the contact points' distance d (m). Ground truth (object pose and speed, contact forces) is in `info` only.
 
 The episode: the operator presents the object (as in the protocol: `HandEnv.reset`) and lets go
-`ProtocolConfig.release_after_s` after both the thumb's and the middle's force estimates first exceed the contact
+`PinchTaskConfig.release_after_s` after both the thumb's and the middle's force estimates first exceed the contact
 threshold (what an operator sees: the fingers closed on it). Reward: 1 for every tick with both the thumb and the
 middle finger pressing above the contact threshold after the operator let go (the object held in a pinch),
 else 0. Terminated: the object fell more than `drop_distance_m` below where it was presented (ground truth), or
@@ -33,9 +33,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from workbench.sim.env import FINGERTIP_ORDER, HandEnv, PhysicsDiverged
 from workbench.core.errors import ConfigError
+from workbench.sim.env import FINGERTIP_ORDER, EnvConfig, HandEnv, PhysicsDiverged
 from workbench.sim.hand import ENCODER_CHANNELS, MOTORS, VOLTAGE_MOTORS
+from workbench.sim.pinch_task import PinchTaskConfig
 from workbench.sim.tactile import MAX_COUNTS, N_TAXELS, calibration_counts_per_n
 
 ENV_ID = "workbench/iCubHandPinch-v0"
@@ -52,15 +53,24 @@ class HandGymEnv(gym.Env):
 
     Args:
         object_key: the object presented when `reset` gets no `options={"object": KEY}`.
-        config: the trial's settings (`protocol.TrialConfig`; default: the defaults).
+        config: the environment's settings (`EnvConfig`; default: the defaults), or a trial's settings
+            (`workbench.protocol.config.TrialConfig`, by duck typing as `HandEnv` takes them).
         max_ticks: ticks before the episode is truncated (default 300: 6 s, a trial's length).
+        task: the pinch task's thresholds; default: the `pinch_task` of a trial's settings given as `config`,
+            else `PinchTaskConfig()`.
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, object_key: str = "tennis_ball", config=None, max_ticks: int = 300):
+    def __init__(self, object_key: str = "tennis_ball", config: EnvConfig | None = None, max_ticks: int = 300, *,
+                 task: PinchTaskConfig | None = None):
         if not (isinstance(max_ticks, int) and max_ticks >= 1):
             raise ConfigError.out_of_range("max_ticks", max_ticks, "an integer >= 1")
+        if task is None:
+            task = getattr(config, "pinch_task", None) or PinchTaskConfig()
+        if not isinstance(task, PinchTaskConfig):
+            raise ConfigError(f"HandGymEnv: task of type {type(task).__name__}; expected a PinchTaskConfig")
+        self.task = task
         self.env = HandEnv(config)
         self.object_key = object_key
         self.max_ticks = max_ticks
@@ -141,7 +151,7 @@ class HandGymEnv(gym.Env):
         if action.shape != (len(MOTORS),) or not np.all(np.isfinite(action)):
             raise ConfigError(f"action of shape {action.shape}: expected {len(MOTORS)} finite motor commands "
                               f"({', '.join(MOTORS)})")
-        env, pc = self.env, self.env.config.protocol
+        env, pc = self.env, self.task
         try:
             env.step(self.commands_of(action))
         except PhysicsDiverged as exc:

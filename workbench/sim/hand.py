@@ -375,7 +375,7 @@ class Hand:
         joints (the kinematic table), plus each shape's extent about the fingertip link's origin (its offset, which
         PyBullet gives from the link's inertial frame, plus that frame's offset, plus half a capsule's length and
         its radius, or a sphere's radius, or a box's full diagonal). Turning the proximal joint by a moves every
-        point of the fingertip by at most this times a (the presentation search, `HandEnv.clear_of_hand`)."""
+        point of the fingertip by at most this times a (the presentation search, `presentation.clear_of_hand`)."""
         arm = sum(float(np.linalg.norm(self._origins[f"{finger}_{k}"][0])) for k in (2, 3))
         tip = self.fingertip_links[finger]
         inertial = float(np.linalg.norm(p.getDynamicsInfo(self.body, tip, physicsClientId=self.client)[3]))

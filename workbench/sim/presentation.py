@@ -13,16 +13,37 @@ Each presentation is drawn from a seeded `numpy.random.Generator` (documented di
   ~ U(-20, 20) deg, pitch ~ U(-10, 10) deg and yaw about world up ~ U(-15, 15) deg.
 
 The operator holds the object still (kinematically) until both fingertips press on it, then lets go.
+
+Where the drawn presentation is then moved to, so that only the two fingertips reach the object and their pinch
+holds it, is the operator's search (`clear_of_hand`): kinematic previews of the hand closing from `OPEN_POSE`, on
+PyBullet's ground-truth geometry. `workbench.sim.env.HandEnv.reset` draws and searches.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from workbench.core.bullet import pybullet as p
 from workbench.core.errors import ConfigError
+from workbench.sim.taxels import PAD_POINT_TAXEL_M, TAXEL_TO_LINK
+
+if TYPE_CHECKING:
+    from workbench.objects.spec import ObjectSpec
+    from workbench.sim.hand import Hand
+    from workbench.sim.world import World
+
+#: The open hand (motor angles, rad): thumb opposed, distal joints slightly flexed, the pinch aperture about 90 mm.
+OPEN_POSE: dict[str, float] = {
+    "adduction": 0.0, "thumb_opposition": 1.33, "thumb_proximal": 0.0, "thumb_distal": 0.4,
+    "index_proximal": 0.0, "index_distal": 0.0, "middle_proximal": 0.2, "middle_distal": 0.4, "ring_little": 0.0,
+}
+#: The two fingers the operator presents the object between (the paper's pinch).
+PINCH_FINGERS = ("thumb", "middle")
 
 
 @dataclass(frozen=True)
@@ -140,3 +161,271 @@ def square_orientation(thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tup
     """The pinch frame of the pads closed on the object (xyzw): the object's pinch axis on the line between the
     pads as they meet it, local z up; no roll, pitch or yaw (a box's faces square to the fingertips)."""
     return presentation_orientation(pinch_frame(thumb_pad_m, middle_pad_m))
+
+
+# -- the operator's search: kinematic previews on ground-truth geometry --------------------------------------
+#: The presented object's centre sits at least this far below the fingertips' touch line (m): a pinched object
+#: is a pendulum about the pinch axis, stable only with its centre of mass below it; 2 mm covers the shift of
+#: the contact centroid as the covers compress under the grip (about 1 mm at 3 N).
+HANG_M = 0.002
+#: Joint increment of the kinematic approach preview (rad): 0.5 mm of fingertip travel at 65 mm from the joint.
+PREVIEW_STEP_RAD = 0.008
+#: The preview first closes in steps of this (rad, 2.6 mm of fingertip travel: less than any object's width).
+PREVIEW_COARSE_STEP_RAD = 0.04
+#: The preview steps over the grid angles at which its fingertip cannot yet touch: those it reaches moving less than
+#: its gap to the object less this (m, for Bullet's collision margins; `Hand.fingertip_reach_m` bounds the move);
+#: within this range (m) the gap is measured, beyond it taken as this.
+PREVIEW_SPARE_M = 0.0002
+PREVIEW_GAP_RANGE_M = 0.05
+#: A presentation's rank in the operator's search (`clear_of_hand`): no fit; only the two fingertips
+#: reach the object; and its pinch is antipodal; and the pinch also carries the object's weight.
+NO_FIT, FITS, ANTIPODAL, CARRIES_WEIGHT = 0, 1, 2, 3
+
+
+def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: float = 1.0,
+                       weight_n: float = 0.0) -> bool:
+    """Whether a two-finger pinch can hold: each fingertip's push lies inside its friction cone.
+
+    Two soft fingers hold an object against small loads only if the line joining their contacts lies within
+    the friction cone (half-angle atan(mu)) at each (Nguyen 1988, "Constructing force-closure grasps", IJRR
+    7(3)). A fingertip that meets a shoulder of a curved object or the edge of a thin one presses along a
+    normal tilted past atan(mu) and squeezes the object out of the pinch: the rubber duck pinched above its
+    belly's widest section was dropped in 4 of 20 trials of each condition that way (docs/holding.md).
+
+    With `weight_n` > 0 the pinch must also carry the object's weight once the operator lets go: each fingertip
+    pushes `grip_n` along the touch line and carries half the weight (straight up, world z; the two equal,
+    symmetric covers share the tangential load equally), and that sum must lie inside its cone. A pinch on the
+    cone's edge holds with no load and slides under the weight (the gelatin box pinched with one fingertip on
+    its rounded edge, docs/holding.md); with `weight_n` = 0 this is Nguyen's condition alone.
+
+    Args:
+        touches: the thumb's and the middle fingertip's closest points to the object, as PyBullet's
+            `getClosestPoints(object, hand, ...)` returns them (positionOnB [6] on the fingertip,
+            contactNormalOnB [7] pointing from the fingertip toward the object: the direction it pushes).
+        friction: the effective friction coefficient of the fingertip against the object.
+        grip_n: the normal force each fingertip presses with when the pinch carries the weight (N).
+        weight_n: the object's weight (N).
+    """
+    (thumb_cp, middle_cp) = touches
+    line = np.asarray(middle_cp[6], float) - np.asarray(thumb_cp[6], float)
+    length = float(np.linalg.norm(line))
+    if length < 1e-9:
+        return False
+    line /= length
+    lift = np.array([0.0, 0.0, 0.5 * weight_n])
+    cos_cone = math.cos(math.atan(friction))
+    for push, cp in ((grip_n * line + lift, thumb_cp), (-grip_n * line + lift, middle_cp)):
+        if float(np.asarray(cp[7], float) @ push) < cos_cone * float(np.linalg.norm(push)):
+            return False
+    return True
+
+
+def pad_points(hand: Hand) -> tuple[np.ndarray, np.ndarray]:
+    """The thumb's and middle's pad points (world, m), from PyBullet's link poses."""
+    out = []
+    for f in PINCH_FINGERS:
+        pos, orn = hand.link_pose(hand.fingertip_links[f])
+        rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        out.append(pos + rot @ (TAXEL_TO_LINK @ PAD_POINT_TAXEL_M))
+    return out[0], out[1]
+
+
+def gap_m(w: World, finger: str) -> float:
+    """Distance (m) between a fingertip and the world's object (0 when touching): ground truth."""
+    cps = p.getClosestPoints(w.object_body, w.hand.body, 1.0, linkIndexB=w.hand.fingertip_links[finger],
+                             physicsClientId=w.client)
+    return max(0.0, min((cp[8] for cp in cps), default=math.inf))
+
+
+def closed_pads(hand: Hand, width_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The thumb's and middle's pad points (world, m) with both proximal joints closed (kinematically, in
+    PREVIEW_STEP_RAD steps) until the pads are `width_m` apart. The hand is put back in its open pose."""
+    pose = dict(OPEN_POSE)
+    for i in range(400):
+        thumb, middle = pad_points(hand)
+        if np.linalg.norm(middle - thumb) <= width_m:
+            break
+        for m in ("thumb_proximal", "middle_proximal"):
+            pose[m] = min(hand.motor_limits[m][1], pose[m] + PREVIEW_STEP_RAD)
+        if i == 0:  # every joint at rest in the pose once, then only the two closing motors move
+            hand.reset(pose)
+        else:
+            for m in ("thumb_proximal", "middle_proximal"):
+                hand.reset_motor(m, pose[m])
+    hand.reset(OPEN_POSE)
+    return thumb, middle
+
+
+def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_xyzw, *, grip_n: float,
+                  press_grip_n: float, level_xyzw=None,
+                  square_xyzw=None) -> tuple[tuple[np.ndarray, tuple], float, bool]:
+    """Present the world's object (`spec`, loaded) so that only the thumb and middle fingertips will reach it.
+
+    The operator holds the object between the fingertips, not against the palm or the phalanges. A
+    candidate pose must clear both open fingertips by 1 mm; then the hand's closing is previewed
+    kinematically: thumb and middle proximal joints close, each on its own, until its fingertip touches the
+    object (the approach stops the finger there); then every hand link other than the two fingertips must
+    clear the object (else a phalanx meets it first and blocks the fingertip), and the object's centre must
+    hang at least HANG_M below the line through the two touch points.
+
+    The operator tries an orientation and the same turned by +-90 deg about the pinch axis, moving the object
+    out, perpendicular to the pinch axis (mostly down, away from the palm), in 1 mm steps up to 40 mm, and
+    stops each at the smallest move whose pinch is antipodal (`pinch_is_antipodal`: the touch line inside
+    both friction cones; the third value returned says whether the presentation is); moved further, an
+    object is pinched nearer its edge (a tall can is held lying under the fingers, not through the palm,
+    and large boxes are pinched near an edge, as a person hands them over). Of these it wants one whose
+    pinch also carries the object's weight: previewed pressed as deep as the protocol's strongest grip
+    (`press_grip_n`, the squeeze's) presses the fingertips in (`SoftnessConfig.penetration_m`: 6.5 mm in the
+    sponge, 0.03 mm in a rigid box), no other hand link touching the object there, each fingertip pushing the
+    stabilization grip (`grip_n`) along the touch line plus half the weight up inside its cone. The
+    orientations, in turn until one carries the weight: the drawn one; levelled (`level_xyzw`: the drawn
+    yaw without its roll and pitch, as a person straightens a thin sponge whose tilt put a fingertip over
+    its edge); squared (`square_xyzw`: the object's pinch axis on the line between the pads as they close
+    to its width, no roll, pitch or yaw, as a person hands a slippery box over with its faces square to
+    the fingertips: the drawn yaw alone, up to 15 deg, tilts the touch line past the gelatin box's 16.7 deg
+    cone). Without one that carries the weight it takes an antipodal pinch (the drawn orientation first,
+    then the smallest move); without that, the smallest move that fits (a thin box pinched near its corner
+    by fingertips at different heights). The hand is put back in its open pose afterwards.
+
+    The preview used to close both fingers until the two pad points were the object's width apart; the
+    fingertips' rounded covers then sank 5-10 mm into the object and the middle phalanx overlapped it, so
+    the object was moved 14-20 mm further out than needed and the fingertips met it near its top edge:
+    the cause of most failed trials (docs/holding.md).
+
+    Args:
+        w: the world, its object loaded (`World.add_object`); the object is moved kinematically.
+        spec: the object's catalog entry (friction, mass, contact stiffness, grasp width).
+        position: the drawn position (3,) (world, m).
+        orientation_xyzw: the drawn orientation.
+        grip_n: the grip (N) each fingertip presses with when the pinch carries the weight.
+        press_grip_n: the strongest grip (N) the fingertips will press with: the preview presses them as deep.
+        level_xyzw: the levelled orientation to try (`level_orientation`), or None.
+        square_xyzw: the squared orientation to try (`square_orientation`), or None.
+
+    Returns:
+        ((position (3,), orientation xyzw) of the presentation, the move it needed (m; NaN: none fitted),
+        whether its pinch is antipodal).
+    """
+    hand, c, obj = w.hand, w.client, w.object_body
+    thumb_pad, middle_pad = pad_points(hand)
+    axis = (middle_pad - thumb_pad) / np.linalg.norm(middle_pad - thumb_pad)
+    out = position - hand.link_position_base()
+    out -= (out @ axis) * axis
+    out /= np.linalg.norm(out)
+    tips = {hand.fingertip_links["thumb"], hand.fingertip_links["middle"]}
+    others = frozenset([-1] + [j for j in hand.link_index.values() if j not in tips])
+    reach = {f: hand.fingertip_reach_m(f) for f in PINCH_FINGERS}
+    hand.reset(OPEN_POSE)
+
+    def near(link: int, gap_m: float) -> bool:
+        return bool(p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c))
+
+    def any_near(links: frozenset, gap_m: float) -> bool:
+        """Whether any of these links is within gap_m of the object: one query of the whole hand, the
+        same pairs as one query per link."""
+        return any(cp[4] in links for cp in p.getClosestPoints(obj, hand.body, gap_m, physicsClientId=c))
+
+    def gap(link: int) -> float:
+        cps = p.getClosestPoints(obj, hand.body, PREVIEW_GAP_RANGE_M, linkIndexB=link, physicsClientId=c)
+        return min((cp[8] for cp in cps), default=PREVIEW_GAP_RANGE_M)
+
+    def deepest(link: int):
+        """The link's deepest point on the object (PyBullet's closest-point tuple); None when apart."""
+        cps = p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=link, physicsClientId=c)
+        return min(cps, key=lambda cp: cp[8]) if cps else None
+
+    def fits() -> int:
+        """Preview the approach at the object's current pose: both fingertips touch, nothing else does.
+        Returns the presentation's rank: NO_FIT, FITS, ANTIPODAL or CARRIES_WEIGHT."""
+        pose = dict(OPEN_POSE)
+        # only the two proximal motors move in the preview: the rest of the hand stays as the search's first
+        # reset left it, open
+        for f in PINCH_FINGERS:
+            hand.reset_motor(f"{f}_proximal", pose[f"{f}_proximal"])
+        if any(near(hand.fingertip_links[f], 0.001) for f in PINCH_FINGERS):
+            return NO_FIT  # handed between the open fingertips, not against one (it would start pressed)
+        for f in PINCH_FINGERS:
+            motor, tip = f"{f}_proximal", hand.fingertip_links[f]
+            hi = hand.motor_limits[motor][1]
+            for step in (PREVIEW_COARSE_STEP_RAD, PREVIEW_STEP_RAD):  # coarse, then back one step and fine
+                if step == PREVIEW_STEP_RAD and pose[motor] > OPEN_POSE[motor]:
+                    pose[motor] = max(OPEN_POSE[motor], pose[motor] - PREVIEW_COARSE_STEP_RAD)
+                    hand.reset_motor(motor, pose[motor])
+                while not near(tip, 0.0):
+                    # the grid angles ahead at which the fingertip cannot touch yet (it moves at most reach[f]
+                    # per radian): stepped over without a query, the same angles in the same additions
+                    for _ in range(max(0, int((gap(tip) - PREVIEW_SPARE_M) / (reach[f] * step)))):
+                        if pose[motor] >= hi:
+                            break
+                        pose[motor] = min(hi, pose[motor] + step)
+                    if pose[motor] >= hi:
+                        hand.reset_motor(motor, pose[motor])  # the hand left as the step-by-step scan leaves it
+                        return NO_FIT  # this fingertip closes past the object
+                    pose[motor] = min(hi, pose[motor] + step)
+                    hand.reset_motor(motor, pose[motor])
+        if any_near(others, 0.001):
+            return NO_FIT
+        # the object must hang from the pinch: its centre (its centre of mass, uniform primitives) at least
+        # HANG_M below the line through the two touch points, else it balances on the fingertips and
+        # topples about the pinch axis (the wood cube, pinched below its centre)
+        touches = [deepest(hand.fingertip_links[f]) for f in PINCH_FINGERS]  # both touch: each closed until near
+        touch_z = [cp[5][2] for cp in touches]
+        if w.object_pose()[0][2] > float(np.mean(touch_z)) - HANG_M:
+            return NO_FIT
+        if not pinch_is_antipodal(touches, spec.friction):
+            return FITS
+        # pressed: each fingertip closed on until it sinks as deep as the squeeze's grip presses it (a soft
+        # object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then turns
+        # toward its top or bottom face: the sponge squeezed out over its 14 mm edge)
+        pressed = []
+        for f, point in zip(PINCH_FINGERS, touches):
+            motor, tip = f"{f}_proximal", hand.fingertip_links[f]
+            hi = hand.motor_limits[motor][1]
+            while -point[8] < depth_m and pose[motor] < hi:
+                pose[motor] = min(hi, pose[motor] + PREVIEW_STEP_RAD)
+                hand.reset_motor(motor, pose[motor])
+                point = deepest(tip)
+                if point is None:
+                    return ANTIPODAL  # the pressed fingertip passes the object: it would slide off it
+            pressed.append(point)
+        if any_near(others, 0.0):
+            # a phalanx reaches the object once the fingertips have sunk in (the thumb's middle phalanx on the
+            # sponge's top face): it pushes the object where no force sensor sees it
+            return ANTIPODAL
+        if pinch_is_antipodal(pressed, spec.friction, grip_n=grip_n, weight_n=weight_n):
+            return CARRIES_WEIGHT
+        return ANTIPODAL
+
+    # per orientation, the smallest move that gives an antipodal pinch (else the smallest that fits); among
+    # those the highest rank (CARRIES_WEIGHT > ANTIPODAL > FITS), then a drawn orientation before a levelled
+    # one before a squared one, then the smallest move
+    weight_n = spec.mass_kg * w.config.physics.gravity_m_s2
+    # as deep as the squeeze presses: a pinch judged at the 4 N grip alone put the sponge's fingertips on its
+    # edges' rims, which the 6 N squeeze pressed over them (docs/holding.md)
+    depth_m = w.config.softness.penetration_m(press_grip_n, spec.contact_stiffness_n_per_m, spec.grasp_width_m)
+    best = None  # (sort key, position, orientation)
+    tries = [(0, orientation_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
+    for group, xyzw in ((1, level_xyzw), (2, square_xyzw)):
+        if xyzw is not None:
+            tries += [(group, xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
+    for group, drawn, turn in tries:
+        if group and best is not None and best[0][0] == -CARRIES_WEIGHT and best[0][1] < group:
+            break  # levelled, then squared, only when what came before gives no pinch that carries the weight
+        orn = tuple((Rotation.from_rotvec(turn * axis) * Rotation.from_quat(drawn)).as_quat())
+        for k in range(41):
+            if best is not None and best[0][0] == -CARRIES_WEIGHT and k >= best[0][2]:
+                break
+            pos = position + 0.001 * k * out
+            w.set_object_kinematic(pos.tolist(), orn)
+            w.detect_collisions()
+            rank = fits()
+            key = (-rank, group, k)
+            if rank and (best is None or key < best[0]):
+                best = (key, pos, orn)
+            if rank >= ANTIPODAL:
+                break  # this orientation's smallest antipodal move: moved further, it is pinched nearer an edge
+    antipodal = best is not None and -best[0][0] >= ANTIPODAL
+    hand.reset(OPEN_POSE)
+    if best is None:
+        return (position + 0.04 * out, tuple(orientation_xyzw)), math.nan, antipodal
+    return (best[1], best[2]), 0.001 * best[0][2], antipodal

@@ -63,12 +63,13 @@ from workbench.sim.taxel_response import (PROBE_BOX_HALF_M, PROBES, Imperfection
                                           force_vector_counts, object_points, pad_probe_pose, pressure_loads,
                                           probe_counts, responses_from_loads, sparse_loads, taxel_responses)
 from workbench.sim.taxels import (CALIBRATION_SPHERE_RADIUS_M, CALIBRATION_STIFFNESS_N_PER_M, CAP_CENTER_X_M,
-                                  COVER_RADIUS_M, MAX_COUNTS, N_TAXELS, PAD_START_X_M, PAD_TAXELS, SENSOR_RADIUS_M,
+                                  COVER_RADIUS_M, MAX_COUNTS, N_TAXELS, PAD_POINT_TAXEL_M, PAD_START_X_M, PAD_TAXELS,
+                                  SENSOR_RADIUS_M,
                                   TAXEL_NORMALS, TAXEL_NORMALS_LINK, TAXEL_POSITIONS_LINK_M, TAXEL_POSITIONS_M,
                                   TAXEL_TO_LINK, TactileConfig, project_to_sensor, sensor_geometry)
 
 __all__ = ["CALIBRATION_SPHERE_RADIUS_M", "CALIBRATION_STIFFNESS_N_PER_M", "CAP_CENTER_X_M", "COVER_RADIUS_M",
-           "MAX_COUNTS", "N_TAXELS", "PAD_START_X_M", "PAD_TAXELS", "PROBES", "PROBE_BOX_HALF_M", "SENSOR_RADIUS_M",
+           "MAX_COUNTS", "N_TAXELS", "PAD_POINT_TAXEL_M", "PAD_START_X_M", "PAD_TAXELS", "PROBES", "PROBE_BOX_HALF_M", "SENSOR_RADIUS_M",
            "TAXEL_NORMALS", "TAXEL_NORMALS_LINK", "TAXEL_POSITIONS_LINK_M", "TAXEL_POSITIONS_M", "TAXEL_TO_LINK",
            "Fingertip", "Imperfections", "ObjectGeometry", "TactileConfig", "calibration_counts_per_n",
            "cell_intrusion", "fallback_loads", "finalize_counts", "force_estimate_n", "force_vector_counts",

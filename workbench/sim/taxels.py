@@ -53,6 +53,8 @@ TAXEL_POSITIONS_M, TAXEL_NORMALS = _load_taxels()
 TAXEL_TO_LINK = np.diag([-1.0, 1.0, -1.0])
 TAXEL_POSITIONS_LINK_M = TAXEL_POSITIONS_M @ TAXEL_TO_LINK.T
 TAXEL_NORMALS_LINK = TAXEL_NORMALS @ TAXEL_TO_LINK.T
+#: A point on the fingertip pad (taxel frame, m): between taxels 1 and 6, on the cover's surface.
+PAD_POINT_TAXEL_M = np.array([-0.0122, 0.0065, 0.0])
 
 
 @dataclass(frozen=True)
