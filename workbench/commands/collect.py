@@ -14,7 +14,7 @@ __all__ = ["configure", "run"]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `workbench collect`."""
-    from workbench.objects.catalog import add_catalog_argument
+    from workbench.commands.arguments import add_catalog_argument
     from workbench.protocol.settings import add_config_argument
 
     parser.add_argument("--objects", required=True, help="'all', 'ycb', or comma-separated object keys")

@@ -12,7 +12,7 @@ __all__ = ["configure", "run"]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `workbench demonstrate`."""
-    from workbench.objects.catalog import add_catalog_argument
+    from workbench.commands.arguments import add_catalog_argument
     from workbench.protocol.demonstrate import DEMO_OBJECTS
     from workbench.protocol.settings import add_config_argument
 

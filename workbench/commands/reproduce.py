@@ -22,7 +22,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-progress", action="store_true")
-    from workbench.objects.catalog import add_catalog_argument
+    from workbench.commands.arguments import add_catalog_argument
     from workbench.protocol.settings import add_config_argument
 
     add_catalog_argument(parser)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.core import paths
-from workbench.objects.catalog import add_catalog_argument
+from workbench.commands.arguments import add_catalog_argument
 from workbench.protocol.settings import add_config_argument, trial_config
 from workbench.web import access
 from workbench.web.app import ServeConfig, WorkbenchApp

@@ -15,7 +15,7 @@ __all__ = ["configure", "run"]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `workbench trial`."""
-    from workbench.objects.catalog import add_catalog_argument
+    from workbench.commands.arguments import add_catalog_argument
     from workbench.protocol.settings import add_config_argument
 
     parser.add_argument("--object", required=True, help="catalog key (see `workbench objects`)")
