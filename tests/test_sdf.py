@@ -9,7 +9,7 @@ from workbench.objects.catalog import load_catalog
 from workbench.objects.sdf import BoxSDF, CylinderSDF, EllipsoidSDF, GridSDF, SphereSDF, sdf_for
 
 CATALOG = load_catalog()
-#: The swept YCB-style shapes (cans, the cup, the potted meat can; objects_ycb/ycb_shapes.py SWEPT).
+#: The swept YCB-style shapes (cans, the cup, the potted meat can; `workbench.objects.ycb.swept.SWEPT`).
 SWEPT = ("yellow_cup", "chips_can", "tomato_soup_can", "potted_meat_can")
 #: The visual meshes are faceted (642-vertex icospheres, 64-sided cylinders, 48 x 24 ellipsoids): their faces lie
 #: up to 0.17 mm inside the true surface, which bounds the agreement (measured: boxes 0.005 mm, cylinders and the
@@ -175,8 +175,8 @@ def test_grid_sdf_read_equals_the_row_wise_reference(key):
 def test_a_cached_grid_reads_back_bit_for_bit_without_rebuilding(tmp_path, monkeypatch):
     import trimesh
 
-    import workbench.objects.sdf as sdf_module
-    from workbench.objects.sdf import GridSDF, cached_grid_sdf, grid_cache_key
+    import workbench.objects.grid_sdf as grid_module
+    from workbench.objects.grid_sdf import GridSDF, cached_grid_sdf, grid_cache_key
 
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.02)
     built = cached_grid_sdf(mesh, spacing_m=0.004, cache_dir=tmp_path)
@@ -188,7 +188,7 @@ def test_a_cached_grid_reads_back_bit_for_bit_without_rebuilding(tmp_path, monke
     def no_build(*args, **kwargs):
         raise AssertionError("the grid was rebuilt instead of read from the cache")
 
-    monkeypatch.setattr(sdf_module, "nearest_triangle_distance", no_build)
+    monkeypatch.setattr(grid_module, "nearest_triangle_distance", no_build)
     again = cached_grid_sdf(mesh, spacing_m=0.004, cache_dir=tmp_path)
     pts = np.random.default_rng(0).uniform(-0.03, 0.03, size=(500, 3))
     assert np.array_equal(again.distance(pts), fresh.distance(pts))
@@ -198,7 +198,7 @@ def test_a_cached_grid_reads_back_bit_for_bit_without_rebuilding(tmp_path, monke
 def test_the_grid_cache_key_follows_the_geometry_and_an_unreadable_file_is_rebuilt(tmp_path):
     import trimesh
 
-    from workbench.objects.sdf import cached_grid_sdf, grid_cache_key
+    from workbench.objects.grid_sdf import cached_grid_sdf, grid_cache_key
 
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.02)
     moved = mesh.copy()
