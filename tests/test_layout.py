@@ -1,48 +1,58 @@
-"""The README's layout table matches the tree: every folder has a row, every module is named in its folder's row."""
+"""The map matches the tree: the README's layout names every folder, the guide's module page every module, the wheel
+every package, and the README's command table every command."""
 
 import re
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+MODULE_PAGE = REPO / "docs" / "reference" / "modules.md"
 
 
-def _layout_rows() -> dict[str, str]:
+def _layout_folders() -> set[str]:
+    """The top-level folders the README's layout tree names (its unindented lines)."""
     text = (REPO / "README.md").read_text(encoding="utf-8")
-    table = text.split("## Layout", 1)[1].split("\n## ", 1)[0]
-    rows = {}
-    for line in table.splitlines():
-        m = re.match(r"\| `([^`]+)/` \| (.*) \|$", line)
-        if m:
-            rows[m.group(1)] = m.group(2)
-    return rows
+    section = text.split("## Layout", 1)[1].split("\n## ", 1)[0]
+    tree = section.split("```text", 1)[1].split("```", 1)[0]
+    return {m.group(1) for m in re.finditer(r"^([\w.-]+)/\s", tree, flags=re.MULTILINE)}
 
 
-def test_every_folder_of_the_checkout_has_a_row():
-    rows = _layout_rows()
+def test_every_folder_of_the_checkout_is_in_the_readmes_layout():
+    named = _layout_folders()
     folders = {p.name for p in REPO.iterdir() if p.is_dir() and (not p.name.startswith(".") or p.name == ".ci")
                and not p.name.endswith(".egg-info") and p.name not in ("build", "dist", "__pycache__")}
-    assert folders <= set(rows), f"folders without a layout row: {sorted(folders - set(rows))}"
-    assert set(rows) <= folders, f"layout rows for missing folders: {sorted(set(rows) - folders)}"
+    assert folders <= named, f"folders the README's layout does not name: {sorted(folders - named)}"
+    assert named <= folders, f"the README's layout names missing folders: {sorted(named - folders)}"
 
 
-def test_every_module_is_named_in_its_packages_row_and_every_named_module_exists():
-    rows = _layout_rows()
-    for package in ("workbench", "web"):
-        modules = {p.relative_to(REPO / package).as_posix() for p in (REPO / package).rglob("*.py")
-                   if p.name != "__init__.py" and "__pycache__" not in p.parts}
-        named = set(re.findall(r"`([\w/]+\.py)`", rows[package]))
-        assert modules == named, (f"{package}/: not in the README's layout row {sorted(modules - named)}, "
-                                  f"named but missing {sorted(named - modules)}")
-        for sub in {p.parent.relative_to(REPO / package).as_posix() for p in (REPO / package).rglob("__init__.py")} - {"."}:
-            assert f"`{sub}/`" in rows[package], f"{package}/{sub}/: a subpackage without its own mention"
+def _modules() -> dict[str, Path]:
+    """Every module of the package by its import name; web/ is imported as workbench.web."""
+    out = {}
+    for root, prefix in ((REPO / "workbench", "workbench"), (REPO / "web", "workbench.web")):
+        for p in root.rglob("*.py"):
+            rel = p.relative_to(root)
+            if "__pycache__" in rel.parts or (prefix == "workbench" and rel.parts[0] == "web"):
+                continue  # workbench/web is the symlink to web/
+            out[".".join([prefix, *rel.with_suffix("").parts])] = p
+    return out
+
+
+def test_every_module_is_on_the_guides_module_page_and_every_listed_module_exists():
+    text = MODULE_PAGE.read_text(encoding="utf-8")
+    listed = re.findall(r"^- `([\w.]+)`: \S", text, flags=re.MULTILINE)
+    assert len(listed) == len(set(listed)), "a module listed twice on docs/reference/modules.md"
+    modules = {name for name in _modules() if not name.endswith(".__init__")}
+    assert modules == set(listed), (f"modules not on docs/reference/modules.md {sorted(modules - set(listed))}, "
+                                    f"listed but missing {sorted(set(listed) - modules)}")
+    headings = set(re.findall(r"^## `([\w.]+)`", text, flags=re.MULTILINE))
+    packages = {name.removesuffix(".__init__") for name in _modules() if name.endswith(".__init__")}
+    assert packages <= headings, f"subpackages without their own section: {sorted(packages - headings)}"
 
 
 def test_every_package_of_the_checkout_is_in_the_wheel():
     text = (REPO / "pyproject.toml").read_text(encoding="utf-8")
     listed = set(re.findall(r'"([\w.]+)"', text.split("packages = [", 1)[1].split("]", 1)[0]))
-    for package in ("workbench", "web"):
-        found = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / package).rglob("__init__.py")}
-        assert found <= listed, f"packages pyproject.toml does not ship: {sorted(found - listed)}"
+    found = {name.removesuffix(".__init__") for name in _modules() if name.endswith(".__init__")}
+    assert found <= listed, f"packages pyproject.toml does not ship: {sorted(found - listed)}"
 
 
 def test_the_readmes_command_table_lists_every_command_and_no_other():

@@ -1,0 +1,152 @@
+"""The README is a front door that works: its code blocks run, its commands parse, its links resolve.
+
+- every ```python block runs (a block after an `<!-- slow ... -->` line only in the slow tier);
+- every `workbench ...` line of a ```bash block parses with the real parser of that command (the one
+  `workbench.commands.cli.main` builds), shell variables replaced by placeholders; the cheap ones
+  (`workbench objects`, `workbench config`, `--version`, `--help`) run;
+- at most 150 lines, no commit ids or other hex hashes, and every relative link names a file of the checkout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+README = REPO / "README.md"
+_FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```\s*$", re.M | re.S)
+
+
+def _blocks(language: str) -> list[tuple[int, str, bool]]:
+    """(line number, code, slow) of each fenced block of `language`."""
+    text = README.read_text(encoding="utf-8")
+    out = []
+    for m in _FENCE.finditer(text):
+        if m.group(1) != language:
+            continue
+        before = text[:m.start()].rstrip("\n").rsplit("\n", 1)[-1]
+        out.append((text[:m.start()].count("\n") + 1, m.group(2), before.startswith("<!-- slow")))
+    return out
+
+
+def _python_params():
+    return [pytest.param(code, id=f"line{line}", marks=[pytest.mark.slow] if slow else [])
+            for line, code, slow in _blocks("python")]
+
+
+@pytest.mark.parametrize("code", _python_params())
+def test_python_block_runs(code, tmp_path, monkeypatch, capsys):
+    if "gymnasium" in code:
+        pytest.importorskip("gymnasium")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, str(README), "exec"), {"__name__": "__readme__"})
+    capsys.readouterr()
+
+
+def _expand(line: str) -> str:
+    """Shell substitutions as placeholders: $(...), ${...}, $NAME."""
+    while (start := line.find("$(")) >= 0:  # a command substitution, with its nested parentheses
+        depth, end = 0, start + 1
+        for end in range(start + 1, len(line)):
+            depth += {"(": 1, ")": -1}.get(line[end], 0)
+            if depth == 0:
+                break
+        line = line[:start] + "SUBSTITUTED" + line[end + 1:]
+    line = re.sub(r"\$\{[^}]*\}", "VARIABLE", line)
+    return re.sub(r"\$\w+", "VARIABLE", line)
+
+
+def _workbench_commands() -> list[tuple[int, list[str]]]:
+    """(README line, argv after `workbench`) of every `workbench` invocation in the bash blocks."""
+    out = []
+    for first, code, _ in _blocks("bash"):
+        for offset, line in enumerate(code.splitlines()):
+            lexer = shlex.shlex(_expand(line), posix=True, punctuation_chars=True)
+            lexer.whitespace_split = True
+            lexer.commenters = "#"
+            words, segment = list(lexer), []
+            for word in [*words, ";"]:
+                if word and set(word) <= set(";&|()<>"):
+                    if segment and segment[0] == "workbench":
+                        out.append((first + 1 + offset, segment[1:]))
+                    segment = []
+                    if word.startswith(">") or word.startswith("<"):
+                        segment = ["redirect target"]  # the file name that follows is not a command
+                else:
+                    segment.append(word)
+    return out
+
+
+def _parser(name: str) -> argparse.ArgumentParser:
+    from workbench.commands.cli import COMMANDS
+
+    module_name, help_text = COMMANDS[name]
+    parser = argparse.ArgumentParser(prog=f"workbench {name}", description=help_text)
+    importlib.import_module(module_name).configure(parser)
+    return parser
+
+
+COMMAND_LINES = _workbench_commands()
+CHEAP = {("objects",), ("config",), ("--version",), ("--help",), ("-h",)}
+
+
+def test_the_readme_has_workbench_commands():
+    assert len(COMMAND_LINES) >= 5, COMMAND_LINES
+
+
+@pytest.mark.parametrize("line, argv", COMMAND_LINES, ids=[f"line{n}" for n, _ in COMMAND_LINES])
+def test_workbench_line_parses(line, argv):
+    from workbench.commands.cli import COMMANDS
+
+    if argv and argv[0] == "--result":
+        argv = argv[2:]
+    if not argv or argv[0] in ("--version", "--help", "-h"):
+        assert len(argv) <= 1, f"README line {line}: `workbench {' '.join(argv)}`"
+        return
+    assert argv[0] in COMMANDS, f"README line {line}: unknown command {argv[0]!r}"
+    try:
+        _parser(argv[0]).parse_args(argv[1:])
+    except SystemExit as exc:
+        pytest.fail(f"README line {line}: `workbench {' '.join(argv)}` does not parse (exit {exc.code})")
+
+
+@pytest.mark.parametrize("argv", sorted({tuple(a) for _, a in COMMAND_LINES if tuple(a) in CHEAP}))
+def test_cheap_workbench_line_runs(argv, tmp_path, monkeypatch, capsys):
+    from workbench.commands.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:  # --version may exit through argparse
+        code = exc.code
+    assert code == 0
+    assert capsys.readouterr().out.strip()
+
+
+def test_the_cheap_commands_are_in_the_readme():
+    ran = {tuple(a) for _, a in COMMAND_LINES}
+    assert {("objects",), ("config",), ("--version",)} <= ran, "the README shows the cheap commands, which run"
+
+
+def test_at_most_150_lines():
+    lines = README.read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 150, f"README.md has {len(lines)} lines; the front door keeps to 150"
+
+
+def test_no_commit_ids_or_hashes():
+    text = README.read_text(encoding="utf-8")
+    hexes = [w for w in re.findall(r"(?<![\w.%/-])[0-9a-fA-F]{7,}(?![\w.%/-])", text) if re.search(r"\d", w)]
+    assert not hexes, f"commit-like hex ids in README.md: {hexes}"
+
+
+def test_relative_links_resolve():
+    text = README.read_text(encoding="utf-8")
+    for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text):
+        if "://" in target:
+            continue
+        assert (REPO / target).exists(), f"README links to {target}, which is not in the checkout"
