@@ -4,6 +4,7 @@ import json
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from workbench.commands.cli import main
@@ -317,8 +318,8 @@ def test_the_ring_little_motor_presses_with_at_most_the_enclosure_voltages_torqu
     k = hand.config.tendon.stiffness_n_m_per_rad
     loads = []
 
-    def on_tick(protocol, row):
-        if protocol.phase == "wrap":
+    def on_tick(tick):
+        if tick.phase == "wrap":
             q, q_m = env.hand.joint_positions(), env.hand.motor_positions()["ring_little"]
             loads.append(sum(r * k * (r * q_m - q[j]) for j, r in COUPLING["ring_little"]))
 
@@ -327,3 +328,22 @@ def test_the_ring_little_motor_presses_with_at_most_the_enclosure_voltages_torqu
     loads = np.array(loads[1:])  # from the first physics step under the bound on
     assert np.abs(loads).max() <= bound * 1.05
     assert loads.max() >= bound * 0.9
+
+@pytest.mark.slow
+def test_a_watched_trial_gives_each_tick_its_row_and_records_the_same_series():
+    # a live viewer's on_tick sees every recorded row, in order, and watching changes nothing that is recorded
+    import dataclasses
+
+    ticks = []
+    recorded = run_trial("tennis_ball", "stabilized", 0, record_series=True)
+    watched = run_trial("tennis_ball", "stabilized", 0, record_series=True, on_tick=ticks.append)
+    assert recorded.series.equals(watched.series) and recorded.features == watched.features
+    assert pd.DataFrame([dict(t.row) for t in ticks]).equals(watched.series)
+    assert [t.time_s for t in ticks] == list(watched.series["t_s"])
+    assert [t.phase for t in ticks] == list(watched.series["phase"])
+    ended = [tuple(t.phase_end_s) for t in ticks]
+    assert ended[0] == ("open", "place") and all(a == b[: len(a)] for a, b in zip(ended, ended[1:]))
+    assert set(ticks[-1].features) < set(watched.features)  # the wrap's angles come after its last tick
+    assert ticks[-1].frame.links.keys() >= {"r_hand"} and ticks[-1].frame.object_pose.shape == (7,)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ticks[0].phase = "wrap"

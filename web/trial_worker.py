@@ -20,7 +20,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +28,9 @@ from workbench.web.geometry import Frame
 from workbench.core.errors import ConfigError, WorkbenchError
 from workbench.learning.recognition import PHASE_FEATURE_SETS
 from workbench.data.trial_function import StreamingTrialFunction, check_trial_fn, load_trial_fn, trial_fn_name
+
+if TYPE_CHECKING:
+    from workbench.protocol.series import Tick
 
 #: The worker's trial function, named: the server process need not import the simulation to start the worker.
 DEFAULT_TRIAL_FN = "workbench.protocol.trial:run_trial"
@@ -169,14 +172,14 @@ class TrialRecording:
             return {p: f for p, (i, f) in self.phase_features.items() if index >= i}
 
 
-def _frame_of(protocol: Any, row: dict[str, Any], index: int) -> Frame:
-    """A frame from the running trial: the series row, link poses, and the object's own frame, from the
-    protocol's `HandEnv.frame()` (a stand-in trial function may pass any object with an `env`)."""
+def _frame_of(tick: Tick, index: int) -> Frame:
+    """A frame from the running trial's tick: the series row, link poses, and the object's own frame (the tick's
+    `HandEnv.frame()`)."""
     from workbench.web.geometry import hand_links
 
-    frame = protocol.env.frame()
+    frame = tick.frame
     links = np.array([frame.links[name] for name in hand_links()])
-    return Frame(index=index, row=dict(row), links=links, object_pose=np.array(frame.object_pose))
+    return Frame(index=index, row=dict(tick.row), links=links, object_pose=np.array(frame.object_pose))
 
 
 def _worker_main(requests: Any, events: Any, trial_fn: StreamingTrialFunction | str) -> None:
@@ -213,15 +216,14 @@ def _worker_main(requests: Any, events: Any, trial_fn: StreamingTrialFunction | 
         counter = itertools.count()
         reported: set[str] = set()
 
-        def on_tick(protocol: Any, row: dict[str, Any]) -> None:
+        def on_tick(tick: Tick) -> None:
             # a phase that completes a feature set has ended since the last tick: its features, before the
             # frame of the next phase (live recognition, workbench.web.live)
-            for phase in getattr(protocol, "phase_end", {}):
+            for phase in tick.phase_end_s:
                 if phase in PHASE_FEATURE_SETS and phase not in reported:
                     reported.add(phase)
-                    events.put(("features", rid, phase, {k: float(v) for k, v in
-                                                         getattr(protocol, "features", {}).items()}))
-            events.put(("frame", rid, _frame_of(protocol, row, next(counter))))
+                    events.put(("features", rid, phase, {k: float(v) for k, v in tick.features.items()}))
+            events.put(("frame", rid, _frame_of(tick, next(counter))))
 
         try:
             kwargs = {"on_tick": on_tick}

@@ -8,8 +8,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from workbench.sim.env import PINCH_FINGERS, Frame, HandEnv
+from workbench.sim.env import PINCH_FINGERS, HandEnv
 from workbench.sim.hand import ENCODER_CHANNELS
+from workbench.sim.observation import Frame
 
 
 @dataclass(frozen=True)

@@ -16,36 +16,43 @@ docs/method.md lists each place.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
 
-from workbench.protocol.controllers import ForceController, GripController, min_jerk
-from workbench.sim.env import PINCH_FINGERS, HandEnv, PhysicsDiverged
 from workbench.core.errors import ConfigError
-from workbench.protocol.features import ENCODER_CHANNELS, GRASP_CHANNELS, THETA_GRASP_FIN, THETA_GRASP_INIT, THETA_WRAP, \
-    TAU, WRAP_CHANNELS
-from workbench.sim.hand import COUPLING, MOTORS
-from workbench.objects.catalog import add_catalog_argument
-from workbench.protocol.results import CONDITIONS, TrialResult
-from workbench.protocol.stable_grasp import OUTPUT_MOTORS, StableGraspModel
 from workbench.protocol.config import ProtocolConfig, TrialConfig
+from workbench.protocol.controllers import ForceController, GripController, min_jerk
+from workbench.protocol.features import (
+    ENCODER_CHANNELS,
+    GRASP_CHANNELS,
+    TAU,
+    THETA_GRASP_FIN,
+    THETA_GRASP_INIT,
+    THETA_WRAP,
+    WRAP_CHANNELS,
+)
+from workbench.protocol.holding import LOST_FORCE_N, HoldCheck, TrialFailed
+from workbench.protocol.results import CONDITIONS, TrialResult
+from workbench.protocol.series import Tick, series_row
+from workbench.protocol.stable_grasp import OUTPUT_MOTORS, StableGraspModel
+from workbench.protocol.wrap import RATIO, WRAP_FINGERS, WRAP_PRESS_LEVER_M, WrapStop, wrap_press_rad
+from workbench.sim.env import PINCH_FINGERS, HandEnv, PhysicsDiverged
+from workbench.sim.hand import MOTORS
 
 #: Bumped whenever the protocol's behaviour changes, so that a resumed collection never mixes versions.
 PROTOCOL_VERSION = 8
 
-WRAP_FINGERS = ("index", "ring", "little")
-# the wrap's tendon-coupled joints -> their coupling ratio (joint angle per motor angle)
-RATIO = {j: r for m in ("index_distal", "ring_little") for j, r in COUPLING[m]}
-# distal joint to the middle of the taxel span (10.3-20.9 mm, urdf/README.md): where a wrap press is sized
-WRAP_PRESS_LEVER_M = 0.0156
-#: A fingertip reading less than this (N) has lost contact (check_held).
-LOST_FORCE_N = 0.02
+#: The public names, with those of the wrap (`workbench.protocol.wrap`), the hold checks
+#: (`workbench.protocol.holding`) and the tick (`workbench.protocol.series`) that callers import from here.
+__all__ = [
+    "LOST_FORCE_N", "PROTOCOL_VERSION", "RATIO", "WRAP_FINGERS", "WRAP_PRESS_LEVER_M", "ProtocolConfig",
+    "ScriptedProtocol", "Tick", "TrialConfig", "TrialFailed", "WrapStop", "provenance", "run_trial", "wrap_press_rad",
+]
 
 
 def provenance(config: TrialConfig) -> dict:
@@ -60,14 +67,6 @@ def provenance(config: TrialConfig) -> dict:
     except OSError:
         digest = "missing"
     return {"protocol_version": PROTOCOL_VERSION, "stable_grasp_model_sha256": digest}
-
-
-class TrialFailed(Exception):
-    """Internal: ends a trial early with a status."""
-
-    def __init__(self, status: str, message: str):
-        super().__init__(message)
-        self.status = status
 
 
 class ScriptedProtocol:
@@ -87,16 +86,18 @@ class ScriptedProtocol:
         config: the trial's settings (default: those the env was built from, else `TrialConfig()`); its `env`
             must be the env's config.
         record_series: keep one row per control tick in `rows`.
-        on_tick: called as on_tick(protocol, row) at every control tick (live viewers).
+        on_tick: called as on_tick(tick) at every control tick (live viewers), with a `Tick`: its time, phase and
+            series row, the phases ended and the features read so far, the hand's and the object's poses.
         targets: (alpha_ref_rad, {motor: rad}) overriding both conditions' targets (demonstrations).
         stop_after: end the protocol after this phase (e.g. "stabilize").
 
     Attributes (after `run`): phase, phase_end (phase -> end time, s), features, extras, rows, placement,
-    alpha_target (rad), f_ref (finger -> N).
+    alpha_target (rad), f_ref (finger -> N), grasp_centre (m), hold (the trial's `HoldCheck`).
     """
 
     def __init__(self, env: HandEnv, condition: str, *, config: TrialConfig | None = None,
-                 record_series: bool = False, on_tick=None, targets=None, stop_after: str | None = None):
+                 record_series: bool = False, on_tick: Callable[[Tick], None] | None = None, targets=None,
+                 stop_after: str | None = None):
         if condition not in CONDITIONS:
             raise ConfigError(f"unknown condition {condition!r}; expected one of {', '.join(CONDITIONS)}")
         config = config or (env.source_config if isinstance(env.source_config, TrialConfig) else TrialConfig())
@@ -129,7 +130,7 @@ class ScriptedProtocol:
         self.f_ref = {f: 0.0 for f in PINCH_FINGERS}
         self.alpha_ref = math.nan
         self.grip_ref = 0.0
-        self.grasp_centre: np.ndarray | None = None
+        self.hold = HoldCheck(self.env, self.pc, self.dt_ctrl)
 
     @property
     def hand(self):
@@ -153,93 +154,39 @@ class ScriptedProtocol:
 
     # -- stepping --------------------------------------------------------------------------------------------
     def tick(self, s: dict) -> None:
-        """Record the series row for this control tick, then advance one control period."""
+        """Record the series row for this control tick (and call `on_tick`), then advance one control period."""
         if self.record or self.on_tick is not None:
-            row = self._row(s)
+            row = series_row(self.env, s, phase=self.phase, f_ref=self.f_ref, alpha_ref=self.alpha_ref,
+                             grip_ref=self.grip_ref)
             if self.record:
                 self.rows.append(row)
             if self.on_tick is not None:
-                self.on_tick(self, row)
+                self.on_tick(Tick(time_s=self.env.time_s, phase=self.phase, row=row, phase_end_s=dict(self.phase_end),
+                                  features=dict(self.features), frame=self.env.frame()))
         try:
             self.env.step()
         except PhysicsDiverged as exc:
             raise TrialFailed("physics_error", str(exc)) from None
 
-    def _row(self, s: dict) -> dict:
-        info = self.env.info()
-        pos, orn = info["object_position_m"], info["object_orientation_xyzw"]
-        enc = s["enc"]
-        commands = self.hand.commands
-        row = {"t_s": self.env.time_s, "phase": self.phase,
-               "f_thumb_n": s["force"]["thumb"], "f_middle_n": s["force"]["middle"],
-               "f_thumb_ref_n": self.f_ref["thumb"], "f_middle_ref_n": self.f_ref["middle"],
-               "grip_n": (s["force"]["thumb"] + s["force"]["middle"]) / 2.0, "grip_ref_n": self.grip_ref,
-               "alpha_rad": s["alpha"], "alpha_ref_rad": self.alpha_ref, "d_m": s["d"],
-               "duty_thumb": float(commands[0]), "duty_middle": float(commands[2])}
-        row.update({f"enc_{c}_deg": float(v) for c, v in zip(ENCODER_CHANNELS, enc)})
-        mp = self.env.motor_positions()
-        row.update({f"motor_{m}_rad": float(v) for m, v in mp.items()})
-        for f, counts in s["taxels"].items():
-            row.update({f"taxel_{f}_{i:02d}": float(v) for i, v in enumerate(counts)})
-        row.update({"obj_x_m": pos[0], "obj_y_m": pos[1], "obj_z_m": pos[2],
-                    "obj_qx": orn[0], "obj_qy": orn[1], "obj_qz": orn[2], "obj_qw": orn[3]})
-        for f in PINCH_FINGERS:
-            row.update({f"contact_{f}_{k}_m": float(v) for k, v in zip("xyz", s["contact"][f])})
-        return row
-
     def end_phase(self) -> None:
         self.phase_end[self.phase] = self.env.time_s
 
-    def check_held(self, s: dict) -> None:
-        """The object left the hand ("dropped"): it moved more than `drop_distance_m` from where both fingertips
-        first touched it, or both fingertips read no force for 0.2 s. The message names the phase, the fingertip
-        that lost contact first and how far (and which way) the object moved. (The object's position is ground
-        truth: it labels the trial, the robot never acts on it.)"""
-        pos = self.env.object_position_m()
-        for f in PINCH_FINGERS:  # the start of each fingertip's current loss of contact
-            if s["force"][f] < LOST_FORCE_N:
-                self._lost_since.setdefault(f, (self.env.time_s, self.phase))
-            else:
-                self._lost_since.pop(f, None)
-        if self.grasp_centre is not None and np.linalg.norm(pos - self.grasp_centre) > self.pc.drop_distance_m:
-            raise TrialFailed("dropped", self.drop_message(pos, "the object left the hand"))
-        lost = [f for f in PINCH_FINGERS if s["force"][f] < LOST_FORCE_N]
-        if len(lost) == 2:
-            self._lost_ticks += 1
-            if self._lost_ticks * self.dt_ctrl >= 0.2:
-                raise TrialFailed("dropped", self.drop_message(pos, "both fingertips lost the object"))
-        else:
-            self._lost_ticks = 0
+    @property
+    def grasp_centre(self) -> np.ndarray | None:
+        """The object's position (m) when both fingertips first touched it (`HoldCheck.grasp_centre`)."""
+        return self.hold.grasp_centre
 
-    def drop_message(self, pos: np.ndarray, what: str) -> str:
-        """'<what> during <phase> at <t> s: <finger> fingertip lost contact first (<phase>, <t> s); object moved
-        <n> mm (<down> mm down) from where it was grasped'."""
-        t, phase = self.env.time_s, self.phase
-        if self._lost_since:
-            first = min(self._lost_since, key=lambda f: self._lost_since[f][0])
-            t_lost, phase_lost = self._lost_since[first]
-            who = f"{first} fingertip lost contact first ({phase_lost}, {t_lost:.2f} s)"
-        else:
-            who = "both fingertips still touching (the object slid between them)"
-        move = pos - self.grasp_centre if self.grasp_centre is not None else np.zeros(3)
-        return (f"{what} during {phase} at {t:.2f} s: {who}; object moved {np.linalg.norm(move) * 1000:.0f} mm "
-                f"({-move[2] * 1000:.0f} mm down) from where it was grasped")
+    def check_held(self, s: dict) -> None:
+        """The object left the hand: raises TrialFailed("dropped") (`HoldCheck.check_held`)."""
+        self.hold.check_held(s["force"], self.phase)
 
     def object_speed_m_s(self) -> float:
         """Ground truth: the object's mean speed over the last 0.1 s (0 before enough ticks)."""
-        recent = self.env.recent_object_positions_m()
-        n = max(1, int(round(0.1 / self.dt_ctrl)))
-        if len(recent) <= n:
-            return 0.0
-        return float(np.linalg.norm(recent[-1] - recent[-1 - n]) / (n * self.dt_ctrl))
+        return self.hold.object_speed_m_s()
 
     def check_still(self, what: str) -> None:
-        """The object must not drift when a feature is read: its mean speed over the last 0.1 s (contact
-        vibration of a light soft object averages out; slip does not)."""
-        speed = self.object_speed_m_s()
-        if speed > self.pc.unstable_speed_m_s:
-            raise TrialFailed("unstable", f"object moving at {speed:.3f} m/s when {what} was recorded "
-                                          f"(end of {self.phase}, {self.env.time_s:.2f} s)")
+        """The object must not drift when `what` is read: raises TrialFailed("unstable") (`HoldCheck.check_still`)."""
+        self.hold.check_still(what, self.phase)
 
     # -- control ---------------------------------------------------------------------------------------------
     def pinch_control(self, s: dict, alpha_ref: float, grip: float) -> None:
@@ -284,8 +231,6 @@ class ScriptedProtocol:
             TrialFailed: the trial ended early; its status says why (the phase's state is kept).
         """
         self._start()
-        self._lost_ticks = 0
-        self._lost_since: dict[str, tuple[float, str]] = {}  # finger -> (time, phase) its contact was lost
         self.present(object_key, seed)
         self.approach()
         self.stabilize()
@@ -334,7 +279,7 @@ class ScriptedProtocol:
             self.tick(s)
         self.end_phase()
         # contact: the operator lets go once the grip closes (release_after_s into stabilize)
-        self.grasp_centre = w.object_position_m()
+        self.hold.grasp_centre = w.object_position_m()
         alpha_contact, d_contact = s["alpha"], s["d"]
         motors = self.env.motor_positions()
         theta_np_contact = {m: motors[m] for m in OUTPUT_MOTORS}
@@ -481,74 +426,6 @@ class ScriptedProtocol:
         self.end_phase()
 
 
-def wrap_press_rad(config: ProtocolConfig, tendon, ratio: float) -> float:
-    """The motor angle above the encoders' reading that a stalled finger's motor is set back to (rad): the lag
-    that makes the distal tendon press the fingertip with `wrap_press_n` at the pad's centre,
-    press = F * lever / (k * ratio), with lever the distal joint to the middle of the taxel span (15.6 mm:
-    taxels 10.3-20.9 mm from the joint axis, urdf/README.md) and ratio the coupling (1/2 index, 1/3 ring+little).
-    """
-    return config.wrap_press_n * WRAP_PRESS_LEVER_M / (tendon.stiffness_n_m_per_rad * ratio)
-
-
-class WrapStop:
-    """The wrap's stop rule, in the iCub controller's two stages, on the robot's own sensors only.
-
-    Stage 1, proximal closure: a closing finger stops when its fingertip's force estimate exceeds the contact
-    threshold (it touched) or when its three encoders stall (a phalanx is blocked, or it reached its range).
-    Stage 2, distal closure (`start_distal`): the fingers that stopped on a touch close again and stop only on a
-    stall, so that each phalanx wraps as far as the object lets it; taxels no longer stop them. The index's
-    stall is then judged on its distal pair (index_2, index_3), the joints its distal motor drives.
-    A stall: none of the judged channels moved faster than `stall_speed_deg_s` over the last `stall_ticks`
-    ticks; not judged in a stage's first `stall_ticks` ticks, while the fingers start moving.
-
-    Attributes:
-        stage: "proximal" or "distal".
-        closing: finger -> still closing.
-        reason: finger -> "taxels", "stall", or "" while closing.
-        touched: finger -> its fingertip touched in stage 1.
-    """
-
-    def __init__(self, config: ProtocolConfig, dt_ctrl_s: float):
-        self.config = config
-        self.dt = dt_ctrl_s
-        self.stage = "proximal"
-        self.closing = {f: True for f in WRAP_FINGERS}
-        self.reason = {f: "" for f in WRAP_FINGERS}
-        self.touched = {f: False for f in WRAP_FINGERS}
-        self._channels = {f: [ENCODER_CHANNELS.index(f"{f}_{k}") for k in (1, 2, 3)] for f in WRAP_FINGERS}
-        self._history: list[np.ndarray] = []
-
-    def start_distal(self) -> None:
-        """Enter stage 2: fingers stopped on a touch (or still closing) close on until they stall."""
-        self.stage = "distal"
-        self._history = []
-        self._channels["index"] = [ENCODER_CHANNELS.index(f"index_{k}") for k in (2, 3)]
-        for f in WRAP_FINGERS:
-            if self.reason[f] != "stall":
-                self.closing[f], self.reason[f] = True, ""
-
-    def update(self, enc_deg: np.ndarray, force_n: dict[str, float]) -> set[str]:
-        """One control tick: the encoder reading (deg, shape (15,)) and the fingertip force estimates (N).
-        Returns the fingers that stalled at this tick."""
-        pc, n = self.config, self.config.stall_ticks
-        self._history.append(np.asarray(enc_deg, dtype=float))
-        if len(self._history) > n + 1:
-            del self._history[0]
-        stalled = set()
-        for f in WRAP_FINGERS:
-            if not self.closing[f]:
-                continue
-            if self.stage == "proximal" and force_n[f] > pc.contact_threshold_n:
-                self.closing[f], self.reason[f], self.touched[f] = False, "taxels", True
-            elif len(self._history) > n:
-                ch = self._channels[f]
-                speed = np.abs(self._history[-1][ch] - self._history[0][ch]).max() / (n * self.dt)
-                if speed < pc.stall_speed_deg_s:
-                    self.closing[f], self.reason[f] = False, "stall"
-                    stalled.add(f)
-        return stalled
-
-
 _THREAD = threading.local()
 
 
@@ -565,7 +442,8 @@ def _thread_env(config: TrialConfig) -> HandEnv:
 
 
 def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig | None = None,
-              record_series: bool = False, gui: bool = False, on_tick=None, env: HandEnv | None = None) -> TrialResult:
+              record_series: bool = False, gui: bool = False, on_tick: Callable[[Tick], None] | None = None,
+              env: HandEnv | None = None) -> TrialResult:
     """Run one trial and return its result.
 
     A physics failure or a lost object never raises: the result's status says what happened. Bad arguments
@@ -578,8 +456,8 @@ def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig
         config: the trial's settings (defaults: `TrialConfig()`, or the env's).
         record_series: keep the time series (one row per control tick) in `result.series`.
         gui: open PyBullet's own GUI window (needs a display).
-        on_tick: called as on_tick(protocol, row) at every control tick (for live viewers): the running
-            `ScriptedProtocol` (its `env`, `phase`, `phase_end`, `features`) and the series row (a dict).
+        on_tick: called as on_tick(tick) at every control tick (for live viewers), with a `Tick` (its time, phase
+            and series row, the phases ended and the features read so far, the hand's and the object's poses).
         env: run in this environment (reset for the trial, left open: one client reused across trials gives
             bit-identical results, tests/test_env.py); None: a new one, closed at the end. Its config must be
             `config.env`.
@@ -615,65 +493,3 @@ def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig
         step_time_s=step_time, extras=dict(trial.extras),
         series=pd.DataFrame(trial.rows) if record_series else None,
     )
-
-
-def configure_trial(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--object", required=True, help="catalog key (see `workbench objects`)")
-    parser.add_argument("--condition", default="stabilized", help="stabilized or benchmark")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--json", action="store_true", help="print the result (status, features, timings) as JSON")
-    parser.add_argument("--save", default=None, help="write the time series to this .parquet or .csv file")
-    parser.add_argument("--gui", action="store_true", help="open PyBullet's own window (needs a display)")
-    add_catalog_argument(parser)
-    from workbench.protocol.settings import add_config_argument
-
-    add_config_argument(parser)
-
-
-def _format_summary(r: TrialResult) -> str:
-    lines = [f"{r.object_key} ({r.condition}, seed {r.seed}): {r.status}" + (f" - {r.message}" if r.message else ""),
-             f"  {r.sim_time_s:.2f} s simulated in {r.wall_time_s:.2f} s wall "
-             f"({100 * (1 - r.step_time_s / max(r.wall_time_s, 1e-9)):.0f} % outside stepSimulation)",
-             "  phases end at: " + ", ".join(f"{k} {v:.2f} s" for k, v in r.phase_end_s.items())]
-    x = r.extras
-    if "alpha_contact_rad" in x:
-        lines.append(f"  alpha_o: {x['alpha_contact_rad']:.3f} rad at contact -> target "
-                     f"{x.get('alpha_target_rad', math.nan):.3f} -> {x.get('alpha_stabilized_rad', math.nan):.3f} "
-                     f"stabilized; d = {1000 * x['d_contact_m']:.1f} mm")
-    if r.ok:
-        f = r.feature_vector()
-        lines.append("  Theta_grasp_init (deg): " + " ".join(f"{v:.1f}" for v in f[0:6]))
-        lines.append("  Theta_grasp_fin  (deg): " + " ".join(f"{v:.1f}" for v in f[6:12]))
-        lines.append("  Theta_wrap       (deg): " + " ".join(f"{v:.1f}" for v in f[12:21]))
-        lines.append("  tau thumb   (counts): " + " ".join(f"{v:.0f}" for v in f[21:33]))
-        lines.append("  tau middle  (counts): " + " ".join(f"{v:.0f}" for v in f[33:45]))
-    return "\n".join(lines)
-
-
-def run_trial_command(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    save = Path(args.save) if args.save else None
-    if save is not None and save.suffix not in (".parquet", ".csv"):
-        raise ConfigError(f"--save {save}: expected a .parquet or .csv path")
-    from workbench.protocol.settings import trial_config
-
-    result = run_trial(args.object, args.condition, args.seed, config=trial_config(args),
-                       record_series=save is not None, gui=args.gui)
-    if save is not None:
-        from workbench.core.atomic import write_atomic, write_text_atomic
-
-        save.parent.mkdir(parents=True, exist_ok=True)
-        if save.suffix == ".csv":
-            write_text_atomic(save, result.series.to_csv(index=False))
-        else:
-            write_atomic(save, lambda tmp: result.series.to_parquet(tmp, index=False))
-    if args.json:
-        print(json.dumps(result.summary(), indent=1))
-    else:
-        print(_format_summary(result))
-        if save is not None:
-            print(f"  time series ({len(result.series)} rows) written to {save}")
-    return 0 if result.ok else 1
-
-
