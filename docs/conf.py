@@ -42,6 +42,7 @@ napoleon_numpy_docstring = False
 napoleon_use_ivar = True
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
+autodoc_typehints_description_target = "documented_params"  # no second, undocumented parameter list for dataclasses
 autodoc_default_options = {"members": True, "show-inheritance": False}
 autodoc_inherit_docstrings = False  # an override without a docstring of its own (gymnasium's Env.step) shows none
 nitpicky = False
