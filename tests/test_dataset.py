@@ -326,6 +326,7 @@ def test_extending_equals_collecting_at_once(tmp_path, keys):
     ]
 
 
+@pytest.mark.slow
 def test_resume_refuses_different_settings(tmp_path, keys, monkeypatch):
     run(tmp_path, "a", keys, seed=3, config=FakeConfig(gain=1.0))
     with pytest.raises(ConfigError, match=r"setting seed differs.*collected with 3, this run asks for 4"):

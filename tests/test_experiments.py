@@ -244,6 +244,7 @@ def test_text_shows_the_paper_beside_ours(report):
     assert "Fisher" in text and "training trials per object" in text
 
 
+@pytest.mark.slow
 def test_same_seed_same_report_whatever_the_row_order():
     df = make_trials(seed=3)
     kwargs = dict(seed=5, curve_repeats=1, feature_sets=["theta_grasp"])
@@ -262,6 +263,7 @@ def test_same_seed_same_report_whatever_the_row_order():
     assert other_seed["benchmark"]["theta_grasp"]["folds"] != a["benchmark"]["theta_grasp"]["folds"]
 
 
+@pytest.mark.slow
 def test_the_report_is_the_same_in_process_and_on_two_workers():
     # `workbench reproduce` evaluates on as many workers as it collected with: the fits must not depend on it
     df = make_trials(seed=4)
@@ -362,6 +364,7 @@ def test_read_dataset_reads_any_table_of_trials_as_parquet_csv_or_directory_and_
         read_dataset(tmp_path / "short.parquet")
 
 
+@pytest.mark.slow
 def test_cli_writes_json_and_plots(tmp_path, dataset, capsys):
     path = tmp_path / "trials.parquet"
     dataset.to_parquet(path)

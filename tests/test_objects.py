@@ -346,6 +346,7 @@ def test_cli_table(capsys):
 
 # --- generator ------------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_regenerating_reproduces_the_committed_files(tmp_path: Path):
     result = subprocess.run([sys.executable, str(paths.OBJECTS_DIR / "generate.py"), "--out", str(tmp_path)],
                             capture_output=True, text=True, timeout=120)

@@ -54,6 +54,7 @@ def test_series_is_sampled_at_the_control_period_and_tracks_the_grip(stab_trial)
     assert set(s["phase"]) >= {"approach", "stabilize", "squeeze", "wrap"}
 
 
+@pytest.mark.slow
 def test_tau_is_the_mean_of_the_reads_of_the_squeezes_tactile_window(monkeypatch):
     from workbench.protocol.features import TAU
     from workbench.protocol.trial import ScriptedProtocol

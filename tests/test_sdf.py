@@ -23,6 +23,7 @@ def _near_surface(mesh: trimesh.Trimesh, n: int = 800, seed: int = 1) -> np.ndar
     return pts + offset[:, None] * mesh.face_normals[face]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", [s for s in CATALOG if s.shape != "compound"], ids=lambda s: s.key)
 def test_analytic_sdf_matches_trimesh_on_the_generated_mesh(spec):
     mesh = trimesh.load(str(spec.mesh_path), process=False)

@@ -536,6 +536,7 @@ def test_evaluation_job_reports_tables_and_plots(tmp_path):
     assert img.ndim == 3 and img.shape[2] == 3
 
 
+@pytest.mark.slow
 def test_evaluation_job_failure_is_reported(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("object,condition\napple,stabilized\n")

@@ -167,6 +167,7 @@ def test_collision_parts_are_convex_and_inside_the_surface(spec):
         assert np.all(mesh.nearest.signed_distance(part.vertices) > 0.0003)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", MESHED, ids=lambda s: s.key)
 def test_a_pinch_trial_ends_ok(spec):
     result = run_trial(spec.key, "stabilized", 3)
