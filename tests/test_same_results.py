@@ -4,7 +4,9 @@
   dataset row, and the time series of every seed-0 trial (every recorded channel at every control tick);
 - the trials that once told CPUs apart (README, "Same seed, same bits"): the committed stable-grasp
   demonstration 0 (the apple) judged again gives its recorded d; collection seed 0's stabilized duck trial 19;
-  six trials (apple, tomato soup can, sponge; both conditions; seed 3).
+  six trials (apple, tomato soup can, sponge; both conditions; seed 3). On a CPU with AVX-512, run them with
+  numpy's AVX-512 kernels off too: `NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL" python -m pytest
+  tests/test_same_results.py` (`workbench.core.libm` and `workbench._pin_blas_kernels` say why both pass).
 
 A refactor or speed-up that must not change results passes these unchanged; `tests/fingerprint.py` says how to
 write the fingerprints again after a change that is meant to change results.
