@@ -2,6 +2,7 @@
 every package, and the README's command table every command."""
 
 import re
+import subprocess
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -16,10 +17,20 @@ def _layout_folders() -> set[str]:
     return {m.group(1) for m in re.finditer(r"^([\w.-]+)/\s", tree, flags=re.MULTILINE)}
 
 
+def _ignored(path: Path) -> bool:
+    """Whether git ignores this folder (outputs such as `runs/` or a collection's `*.parts/` left in the checkout)."""
+    try:
+        done = subprocess.run(["git", "check-ignore", "-q", str(path)], cwd=REPO, capture_output=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return done.returncode == 0
+
+
 def test_every_folder_of_the_checkout_is_in_the_readmes_layout():
     named = _layout_folders()
     folders = {p.name for p in REPO.iterdir() if p.is_dir() and (not p.name.startswith(".") or p.name == ".ci")
-               and not p.name.endswith(".egg-info") and p.name not in ("build", "dist", "__pycache__")}
+               and not p.name.endswith(".egg-info") and p.name not in ("build", "dist", "__pycache__")
+               and not _ignored(p)}
     assert folders <= named, f"folders the README's layout does not name: {sorted(folders - named)}"
     assert named <= folders, f"the README's layout names missing folders: {sorted(named - folders)}"
 
