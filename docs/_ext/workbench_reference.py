@@ -79,7 +79,10 @@ def _section(document: Any, title: str, anchor: str) -> nodes.section:
 def _help(parser: argparse.ArgumentParser, action: argparse.Action) -> str:
     if not action.help or action.help == argparse.SUPPRESS:
         return ""
-    return parser._get_formatter()._expand_help(action)  # noqa: SLF001  (argparse's own %(default)s expansion)
+    text = parser._get_formatter()._expand_help(action)  # noqa: SLF001  (argparse's own %(default)s expansion)
+    from workbench.core import paths
+
+    return text.replace(f"{paths.ROOT}/", "")  # the package's own files by their path in it, not on this machine
 
 
 def _argument_rows(parser: argparse.ArgumentParser) -> list[list[str | nodes.Node]]:
