@@ -3,7 +3,7 @@
 - every ```python block runs (a block after an `<!-- slow ... -->` line only in the slow tier);
 - every `workbench ...` line of a ```bash block parses with the real parser of that command (the one
   `workbench.commands.cli.main` builds), shell variables replaced by placeholders; the cheap ones
-  (`workbench objects`, `workbench config`, `--version`, `--help`) run;
+  (`workbench objects`, `workbench config`, `--version`, `--help`) run; the guide's (docs/) bash lines parse too;
 - at most 150 lines, no commit ids or other hex hashes, and every relative link names a file of the checkout.
 """
 
@@ -22,9 +22,9 @@ README = REPO / "README.md"
 _FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```\s*$", re.M | re.S)
 
 
-def _blocks(language: str) -> list[tuple[int, str, bool]]:
-    """(line number, code, slow) of each fenced block of `language`."""
-    text = README.read_text(encoding="utf-8")
+def _blocks(language: str, path: Path = README) -> list[tuple[int, str, bool]]:
+    """(line number, code, slow) of each fenced block of `language` in `path`."""
+    text = path.read_text(encoding="utf-8")
     out = []
     for m in _FENCE.finditer(text):
         if m.group(1) != language:
@@ -61,10 +61,10 @@ def _expand(line: str) -> str:
     return re.sub(r"\$\w+", "VARIABLE", line)
 
 
-def _workbench_commands() -> list[tuple[int, list[str]]]:
-    """(README line, argv after `workbench`) of every `workbench` invocation in the bash blocks."""
+def _workbench_commands(path: Path = README) -> list[tuple[int, list[str]]]:
+    """(line, argv after `workbench`) of every `workbench` invocation in the bash blocks of `path`."""
     out = []
-    for first, code, _ in _blocks("bash"):
+    for first, code, _ in _blocks("bash", path):
         for offset, line in enumerate(code.splitlines()):
             lexer = shlex.shlex(_expand(line), posix=True, punctuation_chars=True)
             lexer.whitespace_split = True
@@ -99,20 +99,27 @@ def test_the_readme_has_workbench_commands():
     assert len(COMMAND_LINES) >= 5, COMMAND_LINES
 
 
-@pytest.mark.parametrize("line, argv", COMMAND_LINES, ids=[f"line{n}" for n, _ in COMMAND_LINES])
+GUIDE_LINES = [(f"{page.relative_to(REPO)}:{line}", argv) for page in sorted((REPO / "docs").rglob("*.md"))
+               if "results" not in page.parts for line, argv in _workbench_commands(page)]
+
+
+@pytest.mark.parametrize("line, argv", COMMAND_LINES + GUIDE_LINES,
+                         ids=[f"line{n}" if isinstance(n, int) else n for n, _ in COMMAND_LINES + GUIDE_LINES])
 def test_workbench_line_parses(line, argv):
+    """The README's commands, and the guide's too, parse with the parser of the command they name."""
     from workbench.commands.cli import COMMANDS
 
+    line = line if isinstance(line, str) else f"README.md:{line}"
     if argv and argv[0] == "--result":
         argv = argv[2:]
     if not argv or argv[0] in ("--version", "--help", "-h"):
-        assert len(argv) <= 1, f"README line {line}: `workbench {' '.join(argv)}`"
+        assert len(argv) <= 1, f"{line}: `workbench {' '.join(argv)}`"
         return
-    assert argv[0] in COMMANDS, f"README line {line}: unknown command {argv[0]!r}"
+    assert argv[0] in COMMANDS, f"{line}: unknown command {argv[0]!r}"
     try:
         _parser(argv[0]).parse_args(argv[1:])
     except SystemExit as exc:
-        pytest.fail(f"README line {line}: `workbench {' '.join(argv)}` does not parse (exit {exc.code})")
+        pytest.fail(f"{line}: `workbench {' '.join(argv)}` does not parse (exit {exc.code})")
 
 
 @pytest.mark.parametrize("argv", sorted({tuple(a) for _, a in COMMAND_LINES if tuple(a) in CHEAP}))
