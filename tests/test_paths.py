@@ -184,8 +184,8 @@ def test_no_command_writes_under_the_package(tmp_path):
     workbench_cli("collect", "--objects", "tennis_ball,plum", "--trials", "5", "--conditions", "benchmark",
                   "--workers", "2", "--out", "runs/d.parquet", "--no-progress")
     workbench_cli("evaluate", "runs/d.parquet", "--out", "plots", "--json", "report.json", "--curve-repeats", "1")
-    server = subprocess.Popen([sys.executable, "-m", "workbench.commands.cli", "serve", "--port", "0"], cwd=work, env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    server = subprocess.Popen([sys.executable, "-m", "workbench.commands.cli", "serve", "--port", "0"], cwd=work,
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in server.stdout], daemon=True).start()
     try:
