@@ -69,11 +69,12 @@ def _figures(out: str, sections) -> dict[str, list[float]]:
     patterns = {p: re.compile(p + "$") for s in sections for p in LINES[s]}
     found: dict[str, list[float]] = {}
     for line in lines[1:]:
-        match = next((m for m in (rx.match(line) for rx in patterns.values()) if m), None)
-        assert match is not None, f"a line no section prints: {line!r}"
-        numbers = [float(g.replace(",", "")) for g in match.groups()]
-        assert all(math.isfinite(x) for x in numbers), line
-        found[match.re.pattern[:-1]] = numbers
+        matches = [m for m in (rx.match(line) for rx in patterns.values()) if m]
+        assert matches, f"a line no section prints: {line!r}"
+        for match in matches:
+            numbers = [float(g.replace(",", "")) for g in match.groups()]
+            assert all(math.isfinite(x) for x in numbers), line
+            found[match.re.pattern[:-1]] = numbers
     missing = [p for p in patterns if p not in found]
     assert not missing, f"not printed: {missing}"
     return found
@@ -95,6 +96,8 @@ def test_every_section_runs_at_a_tiny_size_and_prints_finite_figures(tmp_path, c
     figures = _figures(capsys.readouterr().out, sections)
     floor = figures[LINES["trial"][1]]
     assert floor[-2] == 0 and floor[-1] == 2  # 0 of 2 replays differ
+    for pattern in LINES["breakdown"][1:-1]:  # every timed call is still where the breakdown wraps it
+        assert figures[pattern][2] > 0, pattern
     assert main(["bench", "--only", "gridsdf", "--scale", "0.01", "--objects", "strawberry"]) == 0
     _figures(capsys.readouterr().out, ["gridsdf"])
 

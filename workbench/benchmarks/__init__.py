@@ -8,6 +8,6 @@ in the key's name); `workbench.commands.bench` chooses the sections and prints t
 - `workbench.benchmarks.breakdown`: where a trial's wall time goes, call by call;
 - `workbench.benchmarks.calls`: the cost of single calls: a physics step under the solver's settings, the motor
   model, the operator's presentation;
-- `workbench.benchmarks.meshes`: the meshed objects' signed-distance grids, built and queried;
+- `workbench.benchmarks.meshes`: the objects' signed distance: the meshed objects' grids built, any SDF queried;
 - `workbench.benchmarks.evaluation`: the whole evaluation of a paper-sized table, in process and on workers.
 """

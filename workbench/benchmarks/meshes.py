@@ -1,6 +1,6 @@
-"""The meshed objects' signed distance (`workbench.objects.sdf.GridSDF`): the grid's build time beside trimesh's
-signed distance on the same nodes, the query of one fingertip read's cover points, and a whole fingertip read
-per object."""
+"""The objects' signed distance: a meshed object's grid (`workbench.objects.grid_sdf.GridSDF`) built, beside
+trimesh's signed distance on the same nodes, and any object's SDF queried at one fingertip read's cover points (a
+whole read per object is `workbench.benchmarks.trials.bench_physics` on that object)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ def bench_grid_build(object_key: str, *, trimesh_points: int = 5000) -> dict:
     import trimesh
 
     from workbench.objects.catalog import load_catalog
-    from workbench.objects.sdf import MESH_GRID_SPACING_M, GridSDF, object_mesh
+    from workbench.objects.grid_sdf import GridSDF
+    from workbench.objects.sdf import MESH_GRID_SPACING_M, object_mesh
 
     mesh = object_mesh(load_catalog()[object_key])
     t0 = time.perf_counter()

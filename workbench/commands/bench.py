@@ -179,7 +179,7 @@ class _Bench:
 
     def tactile(self) -> None:
         for key in self.objects(("tennis_ball",) + MESH_OBJECTS):
-            r = bench_physics(seconds=0.5, object_key=key, reads=self.count(2000))
+            r = bench_physics(seconds=0.5 * self.args.scale, object_key=key, reads=self.count(2000))
             print(f"tactile read, {key}: {r['tactile_read_us']:.0f} us wall per fingertip read "
                   f"({r['tactile_read_cpu_us']:.0f} us CPU)")
 
