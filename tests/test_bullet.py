@@ -17,6 +17,7 @@ def test_bare_pybullet_prints_the_banner_so_the_check_below_can_fail():
     assert done.returncode == 0 and BANNER in done.stderr + done.stdout
 
 
+@pytest.mark.slow
 def test_a_command_that_imports_pybullet_prints_no_banner():
     done = _run("-c", "import sys; import workbench.protocol.trial; "
                       "assert 'pybullet' in sys.modules, 'workbench.protocol.trial no longer imports pybullet'; "

@@ -150,6 +150,7 @@ def test_report_has_the_paired_test_the_sensitivity_line_and_the_curve_object_co
     assert report.to_dict()["curve"]["stabilized"]["n_objects"] == 6
 
 
+@pytest.mark.slow
 def test_shuffled_object_labels_evaluate_at_chance():
     # The feature rows permuted across the trials of a condition (the same as shuffling the object labels):
     # nothing links features to labels, so the pooled
@@ -330,6 +331,7 @@ def test_tau_is_standardized_within_each_trial_as_the_icub_code_does():
         feature_rows(counts, TAU, tau="unit")
 
 
+@pytest.mark.slow
 def test_tau_normalization_is_a_setting_of_the_evaluation_and_named_in_its_report(dataset):
     # the synthetic taxels carry their class in their level as well as their pattern: both settings run and the
     # report says which one it used

@@ -81,6 +81,7 @@ def test_selection_finds_a_good_model_on_separable_data():
     assert clf.score(X_test, y_test) >= 0.98
 
 
+@pytest.mark.slow
 def test_selection_is_close_to_the_best_of_its_grid_on_overlapping_classes():
     X_all, y_all = _blobs(n_classes=6, per_class=60, d=8, spread=3.0, seed=4)
     test = np.tile(np.arange(60) >= 15, 6)  # 15 training, 45 test samples per class

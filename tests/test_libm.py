@@ -23,6 +23,7 @@ def test_exp_and_log_are_the_c_librarys_element_by_element_and_keep_the_shape():
     assert libm.exp(0.0).shape == () and float(libm.exp(0.0)) == 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not workbench._pins_blas_kernels(), reason="OpenBLAS's kernels are pinned only on x86-64 CPUs with AVX2 and FMA")
 def test_importing_workbench_before_numpy_pins_openblas_kernels_and_after_it_does_not():
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}

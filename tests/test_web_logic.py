@@ -381,6 +381,7 @@ def test_worker_refuses_a_trial_function_it_cannot_send_or_call():
         TrialWorker(trial_fn=no_on_tick)
 
 
+@pytest.mark.slow
 def test_worker_that_cannot_start_is_reported_not_restarted():
     worker = TrialWorker(trial_fn="no_such_module:run")
     try:
