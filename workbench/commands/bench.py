@@ -1,7 +1,7 @@
 """`workbench bench`: speed figures, printed (never asserted in tests). The measurements are
 `workbench.benchmarks`'; this module picks the sections (`--only`) and prints one line per figure.
 
-Sections run by default (about 1-2 min):
+Sections run by default:
 
 - physics: simulated seconds per wall second of the hand holding an object (one process), and the tactile model:
   wall time of one fingertip read (contacts, object pose, the SDF at the cover's sample points, blur -> 12 taxel
