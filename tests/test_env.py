@@ -285,6 +285,7 @@ def test_the_fingertip_reach_bounds_how_far_the_proximal_joint_moves_the_fingert
             assert farthest <= reach + 1e-7 and reach < farthest + 0.02, (f, farthest, reach)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["tennis_ball", "tomato_soup_can", "sponge", "gelatin_box"])
 def test_the_presentation_search_stepping_over_angles_finds_what_the_step_by_step_scan_finds(key, monkeypatch):
     import math

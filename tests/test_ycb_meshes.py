@@ -154,6 +154,7 @@ def test_the_cup_collision_boxes_touch_the_outer_wall():
         np.testing.assert_allclose(cup.nearest.signed_distance(line), 0.0, atol=1.5e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", [s for s in MESHED if not (s.key in SWEPT and SWEPT[s.key].cup)], ids=lambda s: s.key)
 def test_collision_parts_are_convex_and_inside_the_surface(spec):
     parts = [trimesh.load(str(paths.OBJECTS_DIR / "meshes" / f"{spec.key}_collision_{n:02d}.obj"), process=False)
