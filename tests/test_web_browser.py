@@ -115,7 +115,7 @@ def test_two_tabs_share_the_scene_and_queue_their_trials(server, browser):
         wait_for_scene(page, server.url, timeout_ms=TIMEOUT_MS)
         choose(page, "condition", "benchmark")
     text_input(a, "seed").fill("2")
-    choose(a, "speed", "2x")
+    choose(a, "speed", "real time (1x)")  # a's trial plays for its 7 simulated seconds while b's waits
     text_input(b, "seed").fill("3")
     choose(b, "speed", "as fast as simulated")
     b.evaluate(PROBE_JS, PROBE_NODE)
@@ -125,12 +125,17 @@ def test_two_tabs_share_the_scene_and_queue_their_trials(server, browser):
     assert b.evaluate(CLICK_JS, "Run trial")
     # b is told that its request waits, and meanwhile sees a's trial in its own scene
     b.get_by_text(re.compile(r"Your trial #\d+ tennis_ball, benchmark, seed 3 waits")).first.wait_for()
-    deadline = time.monotonic() + 60
-    while _probe_changes(b) < 3 and time.monotonic() < deadline:
+    # b's status says its trial waits (or that it watches a's) until b's own trial starts: pose changes counted
+    # before a check that still finds that status were a's trial moving in b's scene
+    waiting = re.compile(r"Watching trial #\d+ tennis_ball, benchmark, seed 2|seed 3 waits")
+    seen, deadline = 0, time.monotonic() + 120
+    while seen < 3 and time.monotonic() < deadline:
+        changes = _probe_changes(b)
+        if b.get_by_text(waiting).count() == 0:
+            break  # b's own trial has begun
+        seen = changes
         time.sleep(0.2)
-    assert _probe_changes(b) >= 3
-    assert b.get_by_text(re.compile(r"Watching trial #\d+ tennis_ball, benchmark, seed 2")).count() + \
-        b.get_by_text(re.compile(r"seed 3 waits")).count() >= 1
+    assert seen >= 3, f"b's scene moved {seen} times while its trial waited"
 
     a.get_by_text(re.compile(RESULT.format(seed=2))).first.wait_for()
     b.get_by_text(re.compile(RESULT.format(seed=3))).first.wait_for()
@@ -201,15 +206,23 @@ def test_a_tab_without_the_token_gets_a_prompt_and_no_controls(browser, tmp_path
         # the limits are stated, and a trial over them is refused by name (a trial at real time lasts seconds)
         page.get_by_text("Limits of this server: up to 1 trial waiting or running per tab").first.wait_for()
         choose(page, "condition", "benchmark")
-        choose(page, "speed", "real time (1x)")  # the first trial then runs for its 7 simulated seconds
+        choose(page, "speed", "0.25x (slow motion)")  # the first trial then plays for about 30 s
         settle(page)
         assert page.evaluate(CLICK_JS, "Run trial")
+        # once it runs, the status line changes only when it ends: a refusal shown there stays to be read
+        page.get_by_text(re.compile(r"Your trial #\d+ tennis_ball, benchmark, seed \d+ is running")).first.wait_for()
         settle(page)
         assert page.evaluate(CLICK_JS, "Run trial")
-        # the refusal shows in the visible status; a hidden copy of the text (`.first` alone may pick it) is not it
-        page.get_by_text(re.compile(r"Refused: this tab already has 1 trial waiting or running, the most one tab "
-                                    r"may have on this server \(--max-queued-per-tab 1\)")).filter(visible=True) \
-            .first.wait_for()
+        refusal = (r"Refused: this tab already has 1 trial waiting or running, the most one tab may have on this "
+                   r"server \(--max-queued-per-tab 1\)")
+        deadline = time.monotonic() + TIMEOUT_MS / 1000
+        while not srv.log(r"workbench serve: tab \d+ refused: this tab already has 1 trial waiting or running") \
+                and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert srv.log(r"workbench serve: tab \d+ refused: this tab already has 1 trial waiting or running")
+        assert not srv.log(r"workbench serve: trial #"), "the first trial ended before the second click"
+        # the visible status says it; a hidden copy of the text (`.first` alone may pick it) is not it
+        page.get_by_text(re.compile(refusal)).filter(visible=True).first.wait_for()
         page.get_by_role("tab", name="Results").click()
         text_input(page, "dataset").fill("/etc/passwd")
         page.get_by_role("button", name="Evaluate").click()

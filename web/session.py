@@ -102,6 +102,7 @@ class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPane
     def refuse(self, where: viser.GuiMarkdownHandle, error: Exception) -> None:
         """Show why an input was refused, in the panel and as a notification."""
         where.content = f"⚠ **Refused:** {error}"
+        print(f"workbench serve: tab {self.id} refused: {error}", flush=True)  # the server's log says it too
         title = {LimitError: "Over a limit of this server", AccessError: "Not allowed on this server"}.get(
             type(error), "Invalid input")
         self.notify(title, str(error), color="red")
