@@ -128,7 +128,7 @@ def test_a_config_file_changes_the_trial_and_is_recorded(tmp_path, capsys):
 
 def test_the_committed_probe_configs_load_and_set_what_they_say():
     # docs/configs/ holds the step probes of docs/env.md: each keeps the ring and little fingers' lightest tendon
-    # mode (0.308 J_a, docs/scripts/tendon_step_limits.py) at about half the explicit bound k dt^2/J + 2 c dt/J < 4
+    # mode (0.308 J_a, docs/scripts/tendon_step_limits.py of commit dbd7cb9) at about half the explicit bound k dt^2/J + 2 c dt/J < 4
     from pathlib import Path
 
     configs = Path(__file__).resolve().parents[1] / "docs" / "configs"

@@ -61,7 +61,7 @@ def test_an_unknown_probe_is_refused_with_the_kinds_it_knows():
 
 
 def test_four_probes_at_3n_give_different_patterns():
-    # Measured (noise-free; python docs/scripts/taxel_patterns.py prints them):
+    # Measured (noise-free; docs/scripts/taxel_patterns.py of commit dbd7cb9 printed them):
     # taxels > 10 counts: face 3, edge 4, sphere30 4, sphere75 4;
     # effective number of loaded taxels face 4.56 > sphere75 3.50 > sphere30 3.09, edge 2.81;
     # correlations face-edge 0.79, face-sphere30 0.88, face-sphere75 0.94, edge-sphere30 0.987,

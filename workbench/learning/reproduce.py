@@ -85,7 +85,7 @@ def reproduce(*, out: Path, trials: int = 20, quick: bool = False, workers: int 
     t1 = time.perf_counter()
     # the fits on as many processes as the collection had: the report is the same for any n_jobs
     # (docs/experiments.md), and in process the evaluation left one of two cores idle (85 s against 36 s on 2,
-    # docs/scripts/evaluation_jobs.py)
+    # `workbench bench --only evaluation-jobs`)
     report = evaluate(df, seed=seed, curve_repeats=3 if quick else 10, n_jobs=workers or os.cpu_count() or 1)
     t_eval = time.perf_counter() - t1
     data = report.to_dict()

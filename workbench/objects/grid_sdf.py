@@ -92,7 +92,7 @@ class GridSDF:
         # the 8 corner values of every cell, one row per corner (x fastest), so that a read gathers one column
         # per point; reads work on coordinate rows (3, n): the taxel model hands its points over as the transpose
         # of a (3, n) array, so every step runs along contiguous rows (about 3 times faster than (n, 3) with the
-        # same arithmetic, bit for bit; docs/scripts/tactile_read_cost.py)
+        # same arithmetic, bit for bit; `workbench bench --only sdf`)
         v = self.values
         self._corners_t = np.ascontiguousarray(np.stack(
             [v[:-1, :-1, :-1], v[1:, :-1, :-1], v[:-1, 1:, :-1], v[1:, 1:, :-1],
@@ -267,7 +267,7 @@ def grid_cache_key(mesh, *, spacing_m: float, padding_m: float) -> str:
 def cached_grid_sdf(mesh, *, spacing_m: float, padding_m: float = 0.005, cache_dir: Path | None = None) -> GridSDF:
     """The mesh's GridSDF, read from the per-user cache when it was built before, else built and cached.
 
-    Building a grid costs 2.5-27 s per meshed object (docs/scripts/gridsdf_build_time.py), paid by every worker
+    Building a grid costs 2.5-27 s per meshed object (`workbench bench --only gridsdf`), paid by every worker
     process of every collection before this cache; reading it back costs milliseconds. The cached file holds
     the node values, origin and step exactly (float64), so a read-back grid gives the same distances bit for
     bit. Files are written atomically (`atomic.write_atomic`), so parallel workers building the same grid

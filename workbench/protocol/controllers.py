@@ -129,7 +129,8 @@ class GripControllerConfig:
     The iCub code's gains (Kp 30, Ki 0.5, Kd 0.8) act on its own units, so the gains are designed here from a
     measured response of this hand, by relay feedback (Astrom and Hagglund, "Automatic tuning of simple
     regulators with specifications on phase and amplitude margins", Automatica 20(5), 1984):
-    `docs/scripts/relay_autotune.py` replaces this loop by a relay u = +-1.5 N on the sign of the alpha_o error in
+    docs/scripts/relay_autotune.py (removed from the tree after commit dbd7cb9; `git checkout dbd7cb9 --
+    docs/scripts/relay_autotune.py` restores it) replaces this loop by a relay u = +-1.5 N on the sign of the alpha_o error in
     one stabilized trial per object and reads the limit cycle of the squeeze. Over the 30 objects the ultimate
     gain Ku = 4h / (pi a) is 36-135 N/rad (median 88; 10th percentile 66.2) and the ultimate period Tu 0.08-0.46 s
     (median 0.12 s: a few 20 ms ticks, the force loops' lag and the control period). The gains follow the

@@ -119,7 +119,7 @@ class PhysicsDiverged(SimulationError):
 #: per step to PyBullet's 100 rad/s clamp). At the default 2 ms step: the motors' no-load speed is 6 rad/s, the
 #: fastest driven joint in 60 trials of the protocol (each object, both conditions, sampled per tick) ran at
 #: 3.6 rad/s, and random gym policies' target jumps (72 seeds x 3 objects x 100 ticks) reversed a joint at every
-#: step at most at 24.6 rad/s, decaying (`python docs/scripts/joint_speeds.py`; docs/env.md, "The physics step").
+#: step at most at 24.6 rad/s, decaying (docs/scripts/joint_speeds.py as of commit dbd7cb9; docs/env.md, "The physics step").
 HAND_OSCILLATION_RAD_S = 50.0
 
 
