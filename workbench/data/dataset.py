@@ -58,7 +58,7 @@ from workbench.data.parts import (
     write_manifest,
     write_series,
 )
-from workbench.data.provenance import collection_manifest
+from workbench.data.provenance import collection_manifest, environment  # noqa: F401  (environment: its former home)
 from workbench.data.schema import (
     BASE_COLUMNS,
     EXTRA_PREFIX,
