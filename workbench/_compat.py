@@ -12,6 +12,8 @@ import importlib.abc
 import importlib.util
 import sys
 import warnings
+from collections.abc import Callable, Mapping
+from typing import Any
 
 #: old module (under `workbench.`) -> the module that holds its code now
 MOVED: dict[str, str] = {
@@ -56,3 +58,36 @@ def install() -> None:
     """Put the alias finder on `sys.meta_path` (once)."""
     if not any(isinstance(f, _Alias) for f in sys.meta_path):
         sys.meta_path.append(_Alias())
+
+
+def package_getattr(package: str, public: Mapping[str, str], former: str,
+                    moved: Mapping[str, tuple[str, str]] | None = None) -> Callable[[str], Any]:
+    """A package's module `__getattr__` (PEP 562) for a package that replaced a module of the same name.
+
+    Args:
+        package: the package's name (`workbench.objects`).
+        public: the package's public names -> the submodule that defines each (imported on first use).
+        former: the submodule that holds the former module's code (`catalog`): its other names still resolve,
+            with a DeprecationWarning.
+        moved: former names that live elsewhere now -> (module, name there), also with a DeprecationWarning.
+    """
+    moved = dict(moved or {})
+
+    def __getattr__(name: str) -> Any:
+        if name in public:
+            return getattr(importlib.import_module(f"{package}.{public[name]}"), name)
+        if name.startswith("__") or importlib.util.find_spec(f"{package}.{name}") is not None:
+            raise AttributeError(name)  # a submodule: the import system loads it
+        if name in moved:
+            module, new_name = moved[name]
+            warnings.warn(f"{package}.{name} is deprecated; import {module}.{new_name}", DeprecationWarning,
+                          stacklevel=2)
+            return getattr(importlib.import_module(module), new_name)
+        home = importlib.import_module(f"{package}.{former}")
+        if hasattr(home, name):
+            warnings.warn(f"{package}.{name} is deprecated; import it from {package}.{former}", DeprecationWarning,
+                          stacklevel=2)
+            return getattr(home, name)
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    return __getattr__

@@ -9,16 +9,13 @@ command-line functions, which are the `objects` command's now (`_COMMAND_LINE`).
 
 from __future__ import annotations
 
-import importlib
-import warnings
-from typing import Any
+from workbench._compat import package_getattr
 
 #: public name -> the module that defines it
 _PUBLIC = {
     "ObjectSpec": "spec", "load_catalog": "catalog", "open_catalog": "catalog", "Catalog": "catalog",
     "add_mesh_object": "catalog",
 }
-_SUBMODULES = {"body", "catalog", "contact", "grid_sdf", "mesh", "sdf", "spec", "urdf", "ycb"}
 
 #: the former module's command-line functions -> (the module that holds them now, their name there); looked up by
 #: name only when an old import asks for one, since the object layer does not import the commands
@@ -30,20 +27,4 @@ _COMMAND_LINE = {
 
 __all__ = sorted(_PUBLIC)
 
-
-def __getattr__(name: str) -> Any:
-    if name in _PUBLIC:
-        return getattr(importlib.import_module(f"{__name__}.{_PUBLIC[name]}"), name)
-    if name in _SUBMODULES or name.startswith("__"):
-        raise AttributeError(name)
-    if name in _COMMAND_LINE:
-        module, new_name = _COMMAND_LINE[name]
-        warnings.warn(f"workbench.objects.{name} is deprecated; import {module}.{new_name}", DeprecationWarning,
-                      stacklevel=2)
-        return getattr(importlib.import_module(module), new_name)
-    catalog = importlib.import_module(f"{__name__}.catalog")
-    if hasattr(catalog, name):
-        warnings.warn(f"workbench.objects.{name} is deprecated; import it from workbench.objects.catalog",
-                      DeprecationWarning, stacklevel=2)
-        return getattr(catalog, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = package_getattr(__name__, _PUBLIC, "catalog", _COMMAND_LINE)
