@@ -11,7 +11,12 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from workbench._compat import MOVED
+
+#: each check starts an interpreter that imports the whole workbench: seconds, so outside the fast tier
+pytestmark = pytest.mark.slow
 
 #: the Python API as release 0.1's README taught it, and what each name must be now
 OLD_API = """
