@@ -115,7 +115,9 @@ def test_two_tabs_share_the_scene_and_queue_their_trials(server, browser):
         wait_for_scene(page, server.url, timeout_ms=TIMEOUT_MS)
         choose(page, "condition", "benchmark")
     text_input(a, "seed").fill("2")
-    choose(a, "speed", "real time (1x)")  # a's trial plays for its 7 simulated seconds while b's waits
+    # a's trial plays for about 30 s while b's waits: under the full suite's load a tab drew only 2 of a's poses
+    # in the 7 s a trial plays at real time
+    choose(a, "speed", "0.25x (slow motion)")
     text_input(b, "seed").fill("3")
     choose(b, "speed", "as fast as simulated")
     b.evaluate(PROBE_JS, PROBE_NODE)
