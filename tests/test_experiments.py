@@ -187,6 +187,56 @@ def test_confusion_matrices_sum_the_folds(report, dataset):
             assert counts == sorted(counts, reverse=True)
 
 
+def test_every_out_of_fold_prediction_is_in_the_report_with_its_ranked_scores(report, dataset):
+    d = report.to_dict()["predictions"]
+    assert set(d) == {"stabilized", "benchmark"}
+    for condition in ("stabilized", "benchmark"):
+        ok = dataset[(dataset["condition"] == condition) & (dataset["status"] == "ok")]
+        assert list(d[condition]) == list(FEATURE_SETS)
+        for name, records in d[condition].items():
+            r = report.table_i[condition][name]
+            assert len(records) == len(ok) == r.y_true.size
+            assert {x["trial_id"] for x in records} == {f"{o}/{condition}/{t}" for o, t in zip(ok["object"], ok["trial"])}
+            matrix = np.zeros((6, 6), dtype=int)
+            for x in records:
+                assert x["trial_id"] == f"{x['object']}/{x['condition']}/{x['trial']}"
+                assert (x["condition"], x["feature_set"]) == (condition, name)
+                assert x["correct"] == (x["predicted"] == x["object"])
+                assert 0 <= x["fold"] < 4
+                keys, scores = zip(*x["top"])
+                assert len(keys) == 5 == len(set(keys)) and set(keys) <= set(OBJECTS)
+                assert keys[0] == x["predicted"]  # the prediction is the largest output (6 classes)
+                assert list(scores) == sorted(scores, reverse=True)
+                matrix[OBJECTS.index(x["object"]), OBJECTS.index(x["predicted"])] += 1
+            # the report's confusion matrix (dataset order) is these records counted
+            assert matrix.tolist() == report.to_dict()["confusions"][condition][name]["matrix"]
+            assert sum(x["correct"] for x in records) == int(r.correct.sum())
+            assert [x["fold"] for x in records] == r.fold.tolist()
+
+
+def test_predictions_rank_both_outputs_of_a_two_object_fit():
+    from workbench.learning.crossval import fit_predict, fit_predict_ranked
+
+    rng = np.random.default_rng(3)
+    X = np.vstack([rng.normal(0, 1, (12, 4)), rng.normal(1.5, 1, (12, 4))])
+    y = np.repeat([0, 1], 12)
+    pred, sigma, lam, top, scores = fit_predict_ranked(X[::2], y[::2], X[1::2], 0)
+    plain = fit_predict(X[::2], y[::2], X[1::2], 0)
+    assert np.array_equal(pred, plain[0]) and (sigma, lam) == plain[1:]
+    assert top.shape == scores.shape == (12, 2)
+    assert np.allclose(scores[:, 0], -scores[:, 1]) and (scores[:, 0] >= 0).all()
+    assert np.array_equal(top[:, 0], pred)
+
+
+def test_predictions_without_trial_indices_have_no_trial_id():
+    r = CrossValidationResult("c", "all", ("x", "y"), np.array([0, 1]), np.array([1, 1]), np.array([0, 1]),
+                              np.ones(2), np.ones(2))
+    assert [(x["trial_id"], x["trial"], x["correct"], x["top"]) for x in r.predictions()] == [
+        (None, None, False, []), (None, None, True, [])]
+    with pytest.raises(ValueError, match="trial=None"):
+        r.trial_ids()
+
+
 def test_top_pairs_are_symmetric_counts():
     y_true = np.array([0, 0, 0, 1, 1, 2, 2, 2])
     y_pred = np.array([1, 1, 0, 0, 1, 0, 2, 1])

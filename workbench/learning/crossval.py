@@ -167,15 +167,44 @@ def fit_predict(
     return predicted, float(krls.sigma_), float(krls.lam_)
 
 
+#: How many ranked objects each out-of-fold prediction keeps with its score (the report's "top").
+TOP_K = 5
+
+
+def fit_predict_ranked(
+    X_train: np.ndarray, y_train: np.ndarray, X_test: np.ndarray, seed: int
+) -> tuple[np.ndarray, float, float, np.ndarray, np.ndarray]:
+    """`fit_predict` plus each test row's best-scoring classes and their one-vs-all outputs.
+
+    The prediction is the model's own `predict` (so it stays bit-identical to `fit_predict`'s); the ranking reads
+    `decision_function`, whose two-class output is one column (the second class's; the first's is its opposite).
+
+    Returns:
+        (predictions (n_test,), sigma, lambda, top classes (n_test, k) as values of `y_train`, best first, their
+        outputs (n_test, k)), k = min(TOP_K, number of classes).
+    """
+    model = make_pipeline(StandardScaler(), KernelRLSClassifier(random_state=seed))
+    with threadpool_limits(limits=1, user_api="blas"):
+        model.fit(X_train, y_train)
+        predicted = model.predict(X_test)
+        outputs = model.decision_function(X_test)
+    krls = model[-1]
+    if outputs.ndim == 1:
+        outputs = np.column_stack([-outputs, outputs])
+    k = min(TOP_K, krls.classes_.size)
+    order = np.argsort(-outputs, axis=1, kind="stable")[:, :k]
+    return predicted, float(krls.sigma_), float(krls.lam_), krls.classes_[order], np.take_along_axis(outputs, order, 1)
+
+
 FitTask = tuple[np.ndarray, np.ndarray, np.ndarray, int]  # X_train, y_train, X_test, seed
 
 
-def _run_fits(tasks: list[FitTask], n_jobs: int) -> list[tuple[np.ndarray, float, float]]:
+def _run_fits(tasks: list[FitTask], n_jobs: int, fit=fit_predict) -> list[tuple]:
     if n_jobs == 1 or len(tasks) <= 1:
-        return [fit_predict(*t) for t in tasks]
+        return [fit(*t) for t in tasks]
     from joblib import Parallel, delayed
 
-    return Parallel(n_jobs=n_jobs)(delayed(fit_predict)(*t) for t in tasks)
+    return Parallel(n_jobs=n_jobs)(delayed(fit)(*t) for t in tasks)
 
 
 @dataclass
@@ -194,6 +223,9 @@ class CrossValidationResult:
         lam: selected regularization per fold, shape (n_folds,).
         trial: each row's trial index, shape (n_trials,) (pairs the conditions' rows; None if unknown).
         n_rows: every row of the condition in the dataset, failed trials included (None if unknown).
+        top_index: each trial's best-scoring objects, best first, indices into `labels`, shape (n_trials, k)
+            (k = min(TOP_K, n_objects); None if not recorded).
+        top_score: their one-vs-all outputs, shape (n_trials, k) (None if not recorded).
     """
 
     condition: str
@@ -206,6 +238,8 @@ class CrossValidationResult:
     lam: np.ndarray
     trial: np.ndarray | None = None
     n_rows: int | None = None
+    top_index: np.ndarray | None = None
+    top_score: np.ndarray | None = None
 
     @property
     def correct(self) -> np.ndarray:
@@ -256,6 +290,38 @@ class CrossValidationResult:
             {"objects": [labels[i[o]], labels[j[o]]], "count": int(counts[o])} for o in ranked[:k] if counts[o] > 0
         ]
 
+    def trial_ids(self) -> list[str]:
+        """Each trial's id, "<object>/<condition>/<trial>" (`workbench.data.trial_id`'s key), shape (n_trials,).
+
+        Raises:
+            ValueError: the trial indices are unknown (`trial` is None).
+        """
+        if self.trial is None:
+            raise ValueError("trial ids need the trials' indices; this result has trial=None")
+        return [f"{self.labels[y]}/{self.condition}/{int(t)}" for y, t in zip(self.y_true, self.trial)]
+
+    def predictions(self) -> list[dict[str, Any]]:
+        """Every out-of-fold prediction, one record per trial in row order (schema: docs/experiments.md).
+
+        Returns:
+            [{"trial_id", "object", "condition", "trial", "feature_set", "predicted", "correct", "fold",
+            "top": [[object, output], ...]}]; "trial" is the dataset's `trial` value (None and "trial_id" None
+            when unknown), "top" the best-scoring objects (at most TOP_K, outputs rounded to 4 decimals; empty
+            when not recorded).
+        """
+        ids = self.trial_ids() if self.trial is not None else [None] * self.y_true.size
+        records = []
+        for i, (y, p, k) in enumerate(zip(self.y_true.tolist(), self.y_pred.tolist(), self.fold.tolist())):
+            top = [] if self.top_index is None else [
+                [self.labels[c], round(float(v), 4)] for c, v in zip(self.top_index[i], self.top_score[i])
+            ]
+            records.append({
+                "trial_id": ids[i], "object": self.labels[y], "condition": self.condition,
+                "trial": None if self.trial is None else int(self.trial[i]), "feature_set": self.feature_set,
+                "predicted": self.labels[p], "correct": y == p, "fold": int(k), "top": top,
+            })
+        return records
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "mean": self.mean,
@@ -285,19 +351,21 @@ def cross_validate(
     for name in feature_sets:
         X = feature_matrix(frame, name, tau=settings.tau_normalization)
         tasks.extend((X[tr], y[tr], X[te], settings.seed) for tr, te in splits)
-    outputs = _run_fits(tasks, settings.n_jobs)
+    outputs = _run_fits(tasks, settings.n_jobs, fit=fit_predict_ranked)
     results = {}
+    k_top = min(TOP_K, len(labels))
     for s, name in enumerate(feature_sets):
         y_pred = np.empty_like(y)
         fold = np.empty_like(y)
         sigma, lam = np.empty(len(splits)), np.empty(len(splits))
+        top_index, top_score = np.zeros((y.size, k_top), dtype=int), np.zeros((y.size, k_top))
         for k, (_, te) in enumerate(splits):
-            pred, sigma[k], lam[k] = outputs[s * len(splits) + k]
+            pred, sigma[k], lam[k], top_index[te], top_score[te] = outputs[s * len(splits) + k]
             y_pred[te], fold[te] = pred, k
         results[name] = CrossValidationResult(
             condition=data.condition, feature_set=name, labels=labels, y_true=y.copy(), y_pred=y_pred,
             fold=fold, sigma=sigma, lam=lam, trial=frame["trial"].to_numpy(int),
-            n_rows=data.n_rows if objects is None else None,
+            n_rows=data.n_rows if objects is None else None, top_index=top_index, top_score=top_score,
         )
     return results
 

@@ -8,6 +8,7 @@
   fold accuracies, McNemar's exact test on the trials ok in both conditions (paired by trial index: the same
   placements), and a sensitivity line that counts failed trials as errors.
 - Confusion matrices (summed over the folds) and the most-confused object pairs.
+- Every out-of-fold prediction of Table I with its trial id, fold and 5 best-scoring objects (`predictions`).
 - Accuracy versus the number of training trials per object (3..15, 5 test trials per object), repeated random
   splits, all features, on the objects with enough ok trials in every condition (their count is reported).
 
@@ -185,6 +186,7 @@ class EvaluationReport:
                     "matrix": matrix.tolist(),
                     "top_pairs": r.top_pairs(self.settings.top_pairs, self.labels),
                 }
+        out["predictions"] = {c: {n: r.predictions() for n, r in s.items()} for c, s in self.table_i.items()}
         out["excluded"] = self.excluded
         out["warnings"] = list(self.warnings)
         out["labels"] = list(self.labels)
