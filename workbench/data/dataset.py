@@ -421,7 +421,10 @@ def collect_with_stats(
         # ---- consolidate
         frame = rows_frame([rows[t.key] for t in tasks])
         provenance = {k: v for k, v in manifest.items() if k != "objects"}
-        provenance.update(objects=object_keys, conditions=condition_list, trials=trials)
+        # each object's catalog fingerprint stays with the dataset, so a trial can be re-simulated (and a changed
+        # catalog entry refused) after the parts are gone (`workbench.data.reopen`)
+        provenance.update(objects=object_keys, conditions=condition_list, trials=trials,
+                          object_fingerprints={k: manifest["objects"].get(k) for k in object_keys})
         path.parent.mkdir(parents=True, exist_ok=True)
         write_dataset(frame, path, provenance)
         stats.files.append(path)

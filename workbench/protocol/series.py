@@ -1,5 +1,8 @@
 """What a trial records at each control tick: the series row (`TrialResult.series`, docs/dataset.md lists its
 columns), and the `Tick` a live viewer is called back with.
+
+A row carries what a replay needs to draw the scene without stepping physics (`workbench.data.reopen.replay`): the
+object's pose (`obj_*`) and every hand joint's true angle (`joint_<finger>_<k>_rad`, `SCENE_JOINT_COLUMNS`).
 """
 
 from __future__ import annotations
@@ -9,8 +12,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from workbench.sim.env import PINCH_FINGERS, HandEnv
-from workbench.sim.hand import ENCODER_CHANNELS
+from workbench.sim.hand import ENCODER_CHANNELS, FINGERS
 from workbench.sim.observation import Frame
+
+
+#: The series' joint-angle columns (rad, ground truth): every revolute joint of the hand, `<finger>_<0..3>`.
+SCENE_JOINT_COLUMNS: tuple[str, ...] = tuple(f"joint_{f}_{k}_rad" for f in FINGERS for k in range(4))
 
 
 @dataclass(frozen=True)
@@ -68,4 +75,6 @@ def series_row(env: HandEnv, s: dict, *, phase: str, f_ref: Mapping[str, float],
                 "obj_qx": orn[0], "obj_qy": orn[1], "obj_qz": orn[2], "obj_qw": orn[3]})
     for f in PINCH_FINGERS:
         row.update({f"contact_{f}_{k}_m": float(v) for k, v in zip("xyz", s["contact"][f])})
+    # ground truth for a replay: with the object's pose above, every joint's angle draws the scene without physics
+    row.update({f"joint_{j}_rad": float(q) for j, q in env.world.hand.joint_positions().items()})
     return row
