@@ -237,6 +237,71 @@ def test_predictions_without_trial_indices_have_no_trial_id():
         r.trial_ids()
 
 
+def _records(condition, name, rows):
+    return [{"trial_id": f"{o}/{condition}/{i}", "object": o, "predicted": q, "condition": condition,
+             "feature_set": name} for i, (o, q) in enumerate(rows)]
+
+
+def test_paper_confusions_count_each_pair_both_ways_and_state_whether_the_resolution_reproduces():
+    from workbench.learning.paper_confusions import PaperPair, aggregate_paper_confusions, paper_confusions
+
+    pairs = (PaperPair(("a", "b"), "theta_grasp_init", "theta_grasp", "the squeeze"),
+             PaperPair(("a", "c"), "theta_grasp_init", "theta_grasp", "the squeeze"),
+             PaperPair(("b", "c"), "theta_grasp_init", "theta_grasp", "the squeeze"),
+             PaperPair(("a", "zz"), "tau", "theta_all", "the encoders"),
+             PaperPair(("a", "b"), "tau", "theta_all", "the encoders"))
+    init = [("a", "b"), ("a", "b"), ("b", "a"), ("a", "c"), ("b", "b"), ("c", "a"), ("c", "b"), ("c", "c")]
+    squeeze = [("a", "a"), ("a", "b"), ("b", "b"), ("a", "c"), ("b", "b"), ("c", "a"), ("c", "c"), ("c", "c")]
+    preds = {"stabilized": {"theta_grasp_init": _records("stabilized", "theta_grasp_init", init),
+                            "theta_grasp": _records("stabilized", "theta_grasp", squeeze)}}
+    d = paper_confusions(preds, labels=("a", "b", "c"), pairs=pairs)
+    ab, ac, bc, azz, ab_tau = (p["conditions"]["stabilized"] for p in d["pairs"])
+    # a/b: 3 confusions (two a->b, one b->a) on the first contact, 1 after the squeeze: 1 <= 3/2
+    assert ab["counts"] == {"theta_grasp_init": 3, "theta_grasp": 1} and ab["status"] == "reproduces"
+    assert ab["reproduces"] is True and ab["n_trials"] == 5
+    assert ab["confused_trials"]["theta_grasp"] == ["a/stabilized/1"]
+    # a/c: 2 -> 2: not resolved; b/c: 1 -> 0 reproduces (c->b once; b->c never)
+    assert (ac["counts"], ac["status"], ac["reproduces"]) == ({"theta_grasp_init": 2, "theta_grasp": 2},
+                                                              "not resolved", False)
+    assert (bc["counts"], bc["status"]) == ({"theta_grasp_init": 1, "theta_grasp": 0}, "reproduces")
+    assert (azz["status"], azz["reproduces"], azz["counts"]) == ("not collected", None, {})
+    assert ab_tau["status"] == "not evaluated" and ab_tau["reproduces"] is None
+    # an object in the dataset but absent from the condition's predictions was left out
+    assert paper_confusions(preds, labels=("a", "b", "c", "zz"), pairs=pairs)["pairs"][3]["conditions"][
+        "stabilized"]["status"] == "left out"
+    # over collections: counts summed, the verdict on the sums, and how many collections reproduce alone
+    none = {"stabilized": {"theta_grasp_init": _records("stabilized", "theta_grasp_init", [("a", "a")] * 4
+                                                        + [("b", "b")] * 4),
+                           "theta_grasp": _records("stabilized", "theta_grasp", [("a", "b")] * 4 + [("b", "b")] * 4)}}
+    agg = aggregate_paper_confusions([d, paper_confusions(none, labels=("a", "b", "c"), pairs=pairs)])
+    cell = agg["pairs"][0]["conditions"]["stabilized"]
+    assert cell["per_collection"] == {"theta_grasp_init": [3, 0], "theta_grasp": [1, 4]}
+    assert cell["counts"] == {"theta_grasp_init": 3, "theta_grasp": 5} and cell["status"] == "not resolved"
+    assert cell["statuses"] == ["reproduces", "not confused"] and cell["n_reproduce"] == 1
+    assert cell["n_trials"] == 13 and agg["n_collections"] == 2
+    assert agg["pairs"][3]["conditions"]["stabilized"]["status"] == "not collected"
+
+
+def test_report_has_the_papers_pairs_counted_from_its_predictions(report):
+    from workbench.learning.paper_confusions import PAPER_PAIRS
+
+    d = report.to_dict()
+    pc = d["paper_confusions"]
+    assert [tuple(p["objects"]) for p in pc["pairs"]] == [p.objects for p in PAPER_PAIRS]
+    for p in pc["pairs"]:
+        for condition in ("stabilized", "benchmark"):
+            cell = p["conditions"][condition]
+            if not set(p["objects"]) <= set(OBJECTS):  # the synthetic set has no soft_soccer_ball, chips_can...
+                assert cell["status"] == "not collected" and cell["counts"] == {}
+                continue
+            a, b = (OBJECTS.index(o) for o in p["objects"])
+            for name in FEATURE_SETS:
+                m = np.array(d["confusions"][condition][name]["matrix"])
+                assert cell["counts"][name] == m[a, b] + m[b, a] == len(cell["confused_trials"][name])
+            assert cell["status"] in ("reproduces", "not confused", "not resolved")
+    assert "tennis_ball/tea_box" in report.to_text() and "The paper's confusions" in report.to_text()
+
+
 def test_top_pairs_are_symmetric_counts():
     y_true = np.array([0, 0, 0, 1, 1, 2, 2, 2])
     y_pred = np.array([1, 1, 0, 0, 1, 0, 2, 1])

@@ -9,6 +9,8 @@
   placements), and a sensitivity line that counts failed trials as errors.
 - Confusion matrices (summed over the folds) and the most-confused object pairs.
 - Every out-of-fold prediction of Table I with its trial id, fold and 5 best-scoring objects (`predictions`).
+- The confusions the paper names and whether the feature it credits separates them here
+  (`paper_confusions`, `workbench.learning.paper_confusions`).
 - Accuracy versus the number of training trials per object (3..15, 5 test trials per object), repeated random
   splits, all features, on the objects with enough ok trials in every condition (their count is reported).
 
@@ -40,6 +42,7 @@ from workbench.learning.crossval import (
     prepare_conditions,
 )
 from workbench.core.errors import ConfigError, DatasetError
+from workbench.learning.paper_confusions import format_paper_confusions, paper_confusions
 from workbench.protocol.features import FEATURE_SET_LABELS, FEATURE_SETS, THETA_WRAP
 from workbench.protocol.results import CONDITIONS
 from workbench.data.schema import IDENTITY_STRING_COLUMNS, REQUIRED_COLUMNS, read_dataset, short_list, validate_dataset
@@ -186,7 +189,8 @@ class EvaluationReport:
                     "matrix": matrix.tolist(),
                     "top_pairs": r.top_pairs(self.settings.top_pairs, self.labels),
                 }
-        out["predictions"] = {c: {n: r.predictions() for n, r in s.items()} for c, s in self.table_i.items()}
+        out["predictions"] = self.predictions()
+        out["paper_confusions"] = paper_confusions(out["predictions"], labels=self.labels)
         out["excluded"] = self.excluded
         out["warnings"] = list(self.warnings)
         out["labels"] = list(self.labels)
@@ -195,6 +199,10 @@ class EvaluationReport:
         out["paper"] = {"table_i": PAPER_TABLE_I, "ycb_only": PAPER_TABLE_II}
         out["timings"] = dict(self.timings_s)
         return jsonable(out)
+
+    def predictions(self) -> dict[str, dict[str, list[dict[str, Any]]]]:
+        """Condition -> feature set -> every out-of-fold prediction of Table I (`CrossValidationResult.predictions`)."""
+        return {c: {n: r.predictions() for n, r in per_set.items()} for c, per_set in self.table_i.items()}
 
     def _table(self, title: str, results: dict[str, dict[str, CrossValidationResult]], paper: dict) -> list[str]:
         names = list(self.settings.feature_sets)
@@ -253,6 +261,7 @@ class EvaluationReport:
                 pairs = r.top_pairs(s.top_pairs, self.labels)
                 text = ", ".join(f"{a}/{b} {p['count']}" for p in pairs for a, b in [p["objects"]]) or "none"
                 lines.append(f"  {condition:11} {FEATURE_SET_LABELS[name]:14} {text}")
+        lines += ["", *format_paper_confusions(paper_confusions(self.predictions(), labels=self.labels))]
         if self.curve:
             n_objects = len(next(iter(self.curve.values())).objects)
             lines += ["", f"Accuracy (%) vs training trials per object (All features, {n_objects} objects, "
