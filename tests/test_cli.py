@@ -107,3 +107,184 @@ def test_result_without_a_path_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--result"])
     assert exc.value.code == 2 and "--result expects a PATH" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------- workbench trial --from
+
+
+@pytest.fixture(scope="module")
+def stand_in_dataset(tmp_path_factory):
+    """A dataset of the stand-in trial function with series (tests/test_reopen.py's `series_trial`)."""
+    from test_reopen import series_trial
+    from workbench.data.dataset import collect
+
+    out = tmp_path_factory.mktemp("trial_from") / "d.parquet"
+    collect(objects="apple,tennis_ball", trials=2, out=out, workers=1, seed=4, trial_fn=series_trial, series=True,
+            progress=False)
+    return out
+
+
+def _json_only(out):
+    import json
+
+    return json.loads(out)  # raises unless standard output holds the JSON document and nothing else
+
+
+def test_trial_from_reruns_a_row_and_prints_only_json(stand_in_dataset, capsys, monkeypatch):
+    import test_reopen
+
+    argv = ["trial", "--from", str(stand_in_dataset), "--object", "tennis_ball", "--condition", "benchmark",
+            "--trial", "1", "--json"]
+    assert main(argv) == 0
+    printed = capsys.readouterr()
+    data = _json_only(printed.out)
+    assert (data["trial_id"], data["matches_dataset"], data["largest_difference"]) == \
+        ("tennis_ball/benchmark/1", True, None)
+    assert data["replayed"] is False and printed.err == ""
+    # a notice (here: the trial function's module now has a protocol version) goes to stderr; the trial still runs
+    monkeypatch.setattr(test_reopen, "PROTOCOL_VERSION", 99, raising=False)
+    assert main(argv) == 0
+    printed = capsys.readouterr()
+    notice = "the dataset was collected with protocol version None, this code runs version 99"
+    assert f"workbench trial: notice: {notice}" in printed.err
+    data = _json_only(printed.out)
+    assert data["matches_dataset"] is True and data["notices"][0].startswith(notice)
+
+
+def test_trial_from_names_the_largest_difference_of_a_row_that_does_not_match(stand_in_dataset, tmp_path, capsys):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from workbench.protocol.features import FEATURE_COLUMNS
+
+    table = pq.read_table(stand_in_dataset)
+    name = FEATURE_COLUMNS[30]
+    values = table.column(name).to_numpy().copy()
+    values += 0.25
+    changed = tmp_path / "d.parquet"
+    pq.write_table(table.set_column(table.schema.get_field_index(name), name, pa.array(values)), changed)
+    assert main(["trial", "--from", str(changed), "--object", "apple", "--condition", "stabilized", "--trial", "0",
+                 "--json"]) == 1
+    data = _json_only(capsys.readouterr().out)
+    assert data["matches_dataset"] is False
+    assert data["largest_difference"] == {"feature": name, "value": pytest.approx(0.25), "one_is_nan": False}
+    assert main(["trial", "--from", str(changed), "--object", "apple", "--condition", "stabilized", "--trial",
+                 "0"]) == 1
+    assert f"matches the dataset row (d.parquet, trial apple/stabilized/0): no; largest difference: {name} by 0.25" \
+        in capsys.readouterr().out
+
+
+def test_trial_replay_prints_the_stored_trial_and_saves_its_series(stand_in_dataset, tmp_path, capsys):
+    import pandas as pd
+
+    from workbench.data.reopen import replay
+    from workbench.data.trial_id import TrialId
+
+    save = tmp_path / "out" / "s.parquet"
+    assert main(["trial", "--from", str(stand_in_dataset), "--object", "apple", "--condition", "benchmark",
+                 "--trial", "1", "--replay", "--save", str(save)]) == 0
+    out = capsys.readouterr().out
+    assert "apple (benchmark, seed" in out and "phases end at: open 0.00 s, place 0.10 s, approach 0.50 s" in out
+    assert "replayed from d.parquet's stored series (10 ticks, no physics stepped)" in out
+    stored = replay(TrialId(stand_in_dataset, "apple", "benchmark", 1)).result.series
+    pd.testing.assert_frame_equal(pd.read_parquet(save), stored, check_exact=True)
+    assert main(["trial", "--from", str(stand_in_dataset), "--object", "apple", "--condition", "benchmark",
+                 "--trial", "1", "--replay", "--json"]) == 0
+    data = _json_only(capsys.readouterr().out)
+    assert data["replayed"] is True and data["status"] == "ok" and len(data["features"]) == 45
+
+
+@pytest.mark.parametrize("extra, says", [
+    (["--seed", "3"], "--seed cannot be given with --from"),
+    (["--config", "x.toml"], "--config cannot be given with --from"),
+    (["--trial", "5"], r"trial 5 of 'apple' \(stabilized\) is not in dataset .*its trials are 0-1"),
+    (["--trial", "-1"], "invalid setting trial=-1; expected a trial index"),
+    (["--trial", "0", "--object", "plum"], "object 'plum' is not in dataset .*it holds: apple, tennis_ball"),
+    (["--trial", "0", "--condition", "benchmarks"], "unknown condition 'benchmarks'; known: stabilized, benchmark"),
+    ([], "--from needs --trial N"),
+    (["--trial", "0", "--replay", "--catalog", "somewhere"], "--catalog cannot be given with --replay"),
+])
+def test_trial_from_refusals(stand_in_dataset, tmp_path, capsys, extra, says):
+    import re
+
+    save = tmp_path / "s.csv"
+    argv = ["trial", "--from", str(stand_in_dataset), "--object", "apple", "--save", str(save), *extra]
+    if "--object" in extra:
+        argv[argv.index("--object") + 1:argv.index("--object") + 2] = []
+        argv.remove("--object")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.search(says, err), err
+    assert not save.exists()
+
+
+def test_trial_from_refuses_what_needs_it_and_datasets_it_cannot_reopen(stand_in_dataset, tmp_path, capsys):
+    import shutil
+
+    from workbench.data.schema import read_dataset
+
+    for extra, says in ((["--trial", "0"], "--trial N needs --from DATASET"),
+                        (["--replay"], "--replay needs --from DATASET")):
+        assert main(["trial", "--object", "apple", *extra]) == 2
+        assert says in capsys.readouterr().err
+    csv = tmp_path / "d.csv"
+    read_dataset(stand_in_dataset).to_csv(csv, index=False)
+    assert main(["trial", "--from", str(csv), "--object", "apple", "--trial", "0"]) == 2
+    assert "carries no collection manifest" in capsys.readouterr().err
+    bare = tmp_path / "bare" / "d.parquet"
+    bare.parent.mkdir()
+    shutil.copy(stand_in_dataset, bare)
+    before = sorted(p.name for p in bare.parent.iterdir())
+    assert main(["trial", "--from", str(bare), "--object", "apple", "--trial", "0", "--replay", "--save",
+                 str(bare.parent / "s.csv")]) == 2
+    assert "has no series table" in capsys.readouterr().err
+    assert sorted(p.name for p in bare.parent.iterdir()) == before
+
+
+def test_trial_from_refuses_a_user_catalog_that_is_missing_or_changed(tmp_path, capsys):
+    import json
+
+    from conftest import stand_in_trial
+    from test_user_catalog import user_catalog
+    from workbench.data.dataset import collect
+    from workbench.protocol.trial import TrialConfig
+
+    folder = user_catalog(tmp_path / "cat")
+    out = tmp_path / "d.parquet"
+    collect(objects="my_plum,plum", trials=1, conditions="benchmark", out=out, workers=1, progress=False,
+            catalog=folder, trial_fn=stand_in_trial, config=TrialConfig())
+    argv = ["trial", "--from", str(out), "--object", "my_plum", "--condition", "benchmark", "--trial", "0", "--json"]
+    assert main(argv) == 0 and _json_only(capsys.readouterr().out)["matches_dataset"] is True
+    moved = folder.rename(tmp_path / "moved")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"comes from the user catalog {folder / 'catalog.json'} (its manifest), which cannot be opened" in err
+    assert "pass the folder it moved to with --catalog" in err
+    assert main([*argv, "--catalog", str(moved)]) == 0
+    assert _json_only(capsys.readouterr().out)["matches_dataset"] is True
+    assert main(["trial", "--from", str(out), "--object", "plum", "--condition", "benchmark", "--trial", "0",
+                 "--catalog", str(moved)]) == 0  # a built-in object of the same collection
+    capsys.readouterr()
+    file = moved / "catalog.json"
+    data = json.loads(file.read_text())
+    data["objects"][0]["mass_kg"] *= 2
+    file.write_text(json.dumps(data))
+    assert main([*argv, "--catalog", str(moved)]) == 2
+    err = capsys.readouterr().err
+    assert "the catalog entry of object 'my_plum' in" in err and "differs from the one its trials were collected" in err
+
+
+@pytest.mark.slow
+def test_trial_from_reproduces_a_collected_meshed_object_in_both_conditions(tmp_path, capsys):
+    """The protocol itself (not a stand-in): a collected row of a meshed object, re-simulated bit for bit."""
+    from workbench.data.dataset import collect
+
+    out = tmp_path / "d.parquet"
+    collect(objects="apple", trials=1, out=out, workers=1, seed=7, progress=False)
+    for condition in ("stabilized", "benchmark"):
+        assert main(["trial", "--from", str(out), "--object", "apple", "--condition", condition, "--trial", "0",
+                     "--json"]) == 0
+        printed = capsys.readouterr()
+        data = _json_only(printed.out)
+        assert data["matches_dataset"] is True and data["largest_difference"] is None and data["notices"] == []
+        assert data["trial_id"] == f"apple/{condition}/0" and len(data["features"]) == 45

@@ -71,14 +71,15 @@ class Reopened:
     replayed: bool = False
 
     def summary(self) -> dict[str, Any]:
-        """The reopened trial as plain JSON-able data: the id, the result's summary, the comparison with the row,
-        and the notices (an infinite difference is written as null, with `one_is_nan` true)."""
+        """The reopened trial as strict JSON data: the id, the result's summary, the comparison with the row, and
+        the notices. A NaN or infinite number (a failed trial's diagnostics; a difference where one side is NaN,
+        with `one_is_nan` true) is written as null."""
         difference = None
         if self.largest_difference is not None:
             name, value = self.largest_difference
             finite = math.isfinite(value)
             difference = {"feature": name, "value": value if finite else None, "one_is_nan": not finite}
-        return {
+        return _strict({
             "trial_id": self.trial_id.key,
             "dataset": str(self.trial_id.dataset),
             "trial": self.trial_id.trial,
@@ -88,7 +89,18 @@ class Reopened:
             "matches_dataset": bool(self.matches_dataset),
             "largest_difference": difference,
             "notices": list(self.notices),
-        }
+        })
+
+
+def _strict(value: Any) -> Any:
+    """`value` with every NaN or infinite float replaced by None (JSON has neither)."""
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 # --------------------------------------------------------------------------------------------- comparison
@@ -171,7 +183,7 @@ def _with_catalog(config: Any, catalog: str | os.PathLike[str] | None, tid: Tria
                            "catalog it was collected from with --catalog (catalog=)")
     now = entry_fingerprint(opened[tid.object])
     if recorded is not None and now is not None and now != recorded:
-        if config.catalog is not None and not opened[tid.object].is_ycb:
+        if tid.object not in open_catalog(None):  # a user catalog's object: it is not the one collected
             raise DatasetError(
                 f"dataset {where}: the catalog entry of object {tid.object!r} in {opened.path} differs from the one "
                 f"its trials were collected with (fingerprint {recorded} -> {now}); pass the catalog it was "
