@@ -74,8 +74,10 @@ def test_ablate_runs_all_four_on_the_same_placements(tmp_path):
     assert placement["narrow_operator"]["lateral_range_m"] == pytest.approx(0.003)
     assert set(placement["narrow_to_wide"]) == {"theta_grasp_init", "all"}
     text = format_ablation(data)
-    for heading in ("1. Layers", "2. Sensor noise", "3. Classifiers", "4. Placement"):
+    for heading in ("1. Layers", "2. Sensor noise", "3. Classifiers", "4. Placement", "Provenance"):
         assert heading in text
+    assert data["provenance"]["config"]["source"] == "given"  # the base config every variant starts from
+    assert data["provenance"]["config"]["sha256"] in text
     json.dumps(data, allow_nan=False)  # JSON-able, no NaN
     names = {p.name for p in write_ablation_plots(data, tmp_path / "plots")}
     assert names == {"ablation_layers.png", "ablation_noise.png", "ablation_classifiers.png",

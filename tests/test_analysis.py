@@ -97,6 +97,9 @@ def test_squeeze_taxels_outcomes_and_wrap_rank_by_hand():
     text = format_analysis(data)
     assert "ratio < 1 for 2 of 2 objects, median ratio 0.23" in text
     assert "1 of 9 singular values" in text
+    # where the numbers came from: the code, the model, the catalog in force (no manifest on a synthetic table)
+    assert data["provenance"]["collection"] is None and len(data["provenance"]["stable_grasp_model"]["sha256"]) == 64
+    assert f"catalog sha256 {data['provenance']['catalog']['sha256']}" in text
 
 
 def test_effective_rank_counts_the_directions_above_the_threshold():

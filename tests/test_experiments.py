@@ -302,6 +302,62 @@ def test_report_has_the_papers_pairs_counted_from_its_predictions(report):
     assert "tennis_ball/tea_box" in report.to_text() and "The paper's confusions" in report.to_text()
 
 
+def test_report_provenance_names_the_code_model_config_catalog_and_environment(report, dataset):
+    import re
+
+    from workbench.learning.provenance import git_state
+
+    p = report.to_dict()["provenance"]
+    assert set(p) == {"workbench_version", "git", "protocol_version", "stable_grasp_model", "config", "catalog",
+                      "environment", "collection"}
+    assert re.fullmatch(r"[0-9a-f]{64}", p["stable_grasp_model"]["sha256"])
+    assert re.fullmatch(r"[0-9a-f]{64}", p["config"]["sha256"]) and p["config"]["source"] == "defaults"
+    assert re.fullmatch(r"[0-9a-f]{64}", p["catalog"]["sha256"]) and p["catalog"]["n_objects"] == 30
+    assert p["catalog"]["n_files"] > 60 and p["catalog"]["missing"] == []  # mesh, URDF and hull files
+    assert p["collection"] is None  # a synthetic table carries no manifest
+    assert p["environment"]["numpy"] == np.__version__
+    if p["git"] is not None:  # a git checkout: its commit, and the dirty flag git reported
+        assert re.fullmatch(r"[0-9a-f]{40}", p["git"]["commit"]) and p["git"]["dirty"] in (True, False)
+    text = report.to_text()
+    assert "Provenance" in text and p["stable_grasp_model"]["sha256"] in text and p["catalog"]["sha256"] in text
+
+
+def test_provenance_without_git_is_null_and_the_catalog_digest_reads_file_contents(tmp_path):
+    import dataclasses
+
+    from workbench.learning.provenance import catalog_digest, config_digest, git_state, report_provenance
+    from workbench.objects.catalog import load_catalog
+    from workbench.protocol.config import TrialConfig
+
+    assert git_state(tmp_path) is None
+    (tmp_path / ".git").mkdir()  # a broken checkout: git fails, the state is unknown, nothing raises
+    assert git_state(tmp_path) is None
+    spec = load_catalog()["chips_can"]  # a mesh, its URDF and three collision hulls the URDF names
+    for folder in ("urdf", "meshes"):
+        (tmp_path / folder).mkdir()
+    urdf = tmp_path / "urdf" / spec.urdf_path.name
+    urdf.write_bytes(spec.urdf_path.read_bytes())
+    for f in spec.mesh_path.parent.glob("chips_can*.obj"):
+        (tmp_path / "meshes" / f.name).write_bytes(f.read_bytes())
+    copied = dataclasses.replace(spec, mesh_path=tmp_path / "meshes" / spec.mesh_path.name, urdf_path=urdf)
+    before = catalog_digest([copied])
+    assert before == catalog_digest([spec]) and before["n_files"] == 5  # same names and bytes: folders do not count
+    hull = tmp_path / "meshes" / "chips_can_collision_01.obj"
+    hull.write_bytes(hull.read_bytes() + b"# one more line\n")
+    after = catalog_digest([copied])
+    assert after["sha256"] != before["sha256"] and after["n_files"] == 5
+    hull.unlink()
+    assert catalog_digest([copied])["missing"] == [hull.name]
+    default = config_digest(TrialConfig(), source="defaults")["sha256"]
+    assert config_digest(TrialConfig(stable_grasp_model="x.json"), source="given")["sha256"] != default
+    # a dataset's manifest: its config is the one in force, and its record is repeated
+    manifest = {"seed": 7, "trial_fn": "t:f", "protocol_version": 8, "config": None, "environment": {"python": "3"}}
+    p = report_provenance(manifest=manifest)
+    assert p["config"] == {"sha256": default, "source": "defaults"} and p["collection"]["seed"] == 7
+    recorded = report_provenance(manifest={**manifest, "config": {"stable_grasp_model": None, "catalog": None}})
+    assert recorded["config"]["source"] == "dataset manifest" and recorded["config"]["sha256"] != default
+
+
 def test_top_pairs_are_symmetric_counts():
     y_true = np.array([0, 0, 0, 1, 1, 2, 2, 2])
     y_pred = np.array([1, 1, 0, 0, 1, 0, 2, 1])

@@ -7,7 +7,8 @@ repeats), `workbench analyze` (--out) and the same collect again (a full resume)
 series tables (values and column order), the manifest (without `environment`, which names the machine), the
 CSV, every part file's name and content, the evaluation's JSON, the analysis' text and JSON, the plots' names,
 and every command's stdout and stderr. Wall times (`wall_time_s`, `step_time_s`, the reports' "timings", "N s"
-in printed text), the temporary folder and PyBullet's build-time banner are left out.
+in printed text), the reports' provenance (the commit, the machine), the temporary folder and PyBullet's
+build-time banner are left out.
 """
 
 from __future__ import annotations
@@ -39,13 +40,15 @@ def _text(text: str, root: Path) -> str:
     """Printed text without the folder, PyBullet's banner, wall times and rates."""
     text = text.replace(str(root), "DIR")
     text = "".join(line for line in text.splitlines(True) if not line.startswith("pybullet build time"))
+    # the reports' provenance block names the commit and the machine, not a result
+    text = re.sub(r"^Provenance\n(  .*\n?)*", "", text, flags=re.MULTILINE)
     text = re.sub(r"\d+\.\d+ s\b", "T s", text)
     return re.sub(r"[\d.]+ trials/s", "R trials/s", text)
 
 
 def _without_timings(data):
     if isinstance(data, dict):
-        return {k: _without_timings(v) for k, v in data.items() if k not in TIMINGS}
+        return {k: _without_timings(v) for k, v in data.items() if k not in TIMINGS and k != "provenance"}
     if isinstance(data, list):
         return [_without_timings(v) for v in data]
     return data
@@ -74,7 +77,7 @@ def outputs(root: Path) -> dict:
                                 if n.endswith(".json") and n != "manifest.json"}
     out["eval.json"] = digest(_json(root / "eval.json", root))
     out["analysis/analysis.txt"] = digest(_text((root / "analysis" / "analysis.txt").read_text(), root))
-    out["analysis/analysis.json"] = digest(_text((root / "analysis" / "analysis.json").read_text(), root))
+    out["analysis/analysis.json"] = digest(_json(root / "analysis" / "analysis.json", root))
     out["plot names"] = sorted(p.name for p in (root / "plots").iterdir())
     for command in COMMANDS:
         for stream in ("out", "err"):

@@ -366,12 +366,15 @@ def ablate(settings: AblationSettings, *, out: str | os.PathLike, base_config: A
         trial_fn: the trial function (None: `workbench.protocol.trial.run_trial`; tests pass a stand-in).
 
     Returns:
-        {"settings", "layers", "noise", "classifiers", "placement", "warnings", "collection_wall_s"}.
+        {"settings", "layers", "noise", "classifiers", "placement", "warnings", "collection_wall_s",
+        "provenance" (`workbench.learning.provenance.report_provenance` of the base config)}.
     """
     from workbench.core.atomic import jsonable
+    from workbench.learning.provenance import report_provenance
     from workbench.protocol.trial import TrialConfig
 
     base = TrialConfig() if base_config is None else base_config
+    provenance = report_provenance(config=base)
     out = Path(out)
     collector = _Collector(out, settings, progress, trial_fn)
     warnings: list[str] = []
@@ -383,5 +386,5 @@ def ablate(settings: AblationSettings, *, out: str | os.PathLike, base_config: A
     return jsonable({
         "settings": dataclasses.asdict(settings), "layers": layers, "noise": noise, "classifiers": classifiers,
         "placement": placement, "warnings": warnings, "collection_wall_s": dict(collector.wall_s),
-        "total_wall_s": time.perf_counter() - t0,
+        "total_wall_s": time.perf_counter() - t0, "provenance": provenance,
     })

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from workbench.core.formatting import percent_of
+from workbench.learning.provenance import format_provenance
 
 
 def _p(m: Mapping[str, Any] | None) -> str:
@@ -61,6 +62,7 @@ def format_ablation(data: Mapping[str, Any]) -> str:
     lines.append("")
     lines.append("collection wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in data["collection_wall_s"].items())
                  + f"; total {data['total_wall_s']:.0f} s")
+    lines += ["", *format_provenance(data.get("provenance"))]
     return "\n".join(lines)
 
 

@@ -294,7 +294,8 @@ def analyze(df: pd.DataFrame, *, softness: Mapping[str, str] | None = None,
         settings: thresholds.
 
     Returns:
-        {"spread", "squeeze", "taxels", "outcomes", "wrap_rank", "settings", "n_trials", "n_objects"}.
+        {"spread", "squeeze", "taxels", "outcomes", "wrap_rank", "settings", "n_trials", "n_objects",
+        "provenance" (`workbench.learning.provenance.report_provenance` of the dataset's manifest)}.
 
     Raises:
         DatasetError: the table fails validation or lacks the alpha_o column.
@@ -303,7 +304,10 @@ def analyze(df: pd.DataFrame, *, softness: Mapping[str, str] | None = None,
     from workbench.core.atomic import jsonable
     from workbench.data.schema import validate_dataset
 
+    from workbench.learning.provenance import report_provenance
+
     validate_dataset(df)
+    provenance = report_provenance(manifest=df.attrs.get("workbench"))
     if ALPHA_COLUMN not in df.columns:
         raise DatasetError(f"dataset has no {ALPHA_COLUMN!r} column; expected a dataset collected by "
                            "`workbench collect` (the protocol reports alpha_o at the end of the stabilization)")
@@ -327,4 +331,5 @@ def analyze(df: pd.DataFrame, *, softness: Mapping[str, str] | None = None,
         "outcomes": outcomes(df),
         "wrap_rank": wrap_rank(df, settings),
         "settings": asdict(settings),
+        "provenance": provenance,
     })

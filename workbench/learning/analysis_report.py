@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from workbench.core.formatting import number
+from workbench.learning.provenance import format_provenance
 from workbench.objects.spec import SOFTNESS_ORDER
 from workbench.protocol.results import CONDITIONS
 
@@ -88,6 +89,7 @@ def format_analysis(data: Mapping[str, Any]) -> str:
     lines += ["", f"Theta_wrap effective rank (stabilized ok trials, {wr['n_trials']}): {wr['effective_rank']} of 9 "
               f"singular values carry >= {100 * wr['threshold']:g} % of the variance; shares "
               + ", ".join(f"{100 * v:.1f}" for v in wr["variance_fractions"]) + " %"]
+    lines += ["", *format_provenance(data.get("provenance"))]
     return "\n".join(lines)
 
 

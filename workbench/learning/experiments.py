@@ -43,6 +43,7 @@ from workbench.learning.crossval import (
 )
 from workbench.core.errors import ConfigError, DatasetError
 from workbench.learning.paper_confusions import format_paper_confusions, paper_confusions
+from workbench.learning.provenance import format_provenance, report_provenance
 from workbench.protocol.features import FEATURE_SET_LABELS, FEATURE_SETS, THETA_WRAP
 from workbench.protocol.results import CONDITIONS
 from workbench.data.schema import IDENTITY_STRING_COLUMNS, REQUIRED_COLUMNS, read_dataset, short_list, validate_dataset
@@ -158,6 +159,7 @@ class EvaluationReport:
             out of a condition for too few ok trials ("objects": condition -> object -> ok trials).
         warnings: what was skipped or left out, one sentence each.
         timings_s: wall time of each stage (s).
+        provenance: where the numbers came from (`workbench.learning.provenance.report_provenance`).
     """
 
     settings: EvaluationSettings
@@ -170,9 +172,11 @@ class EvaluationReport:
     excluded: dict[str, Any]
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
+    provenance: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able summary; keys documented in docs/experiments.md. Only "timings" varies between runs."""
+        """JSON-able summary; keys documented in docs/experiments.md. Only "timings" and "provenance" (the commit,
+        the machine) vary between runs."""
         out: dict[str, Any] = {}
         for condition, per_set in self.table_i.items():
             out[condition] = {name: r.to_dict() for name, r in per_set.items()}
@@ -197,6 +201,7 @@ class EvaluationReport:
         out["sources"] = dict(self.sources)
         out["settings"] = asdict(self.settings)
         out["paper"] = {"table_i": PAPER_TABLE_I, "ycb_only": PAPER_TABLE_II}
+        out["provenance"] = dict(self.provenance)
         out["timings"] = dict(self.timings_s)
         return jsonable(out)
 
@@ -283,6 +288,7 @@ class EvaluationReport:
             lines.append(f"  {condition}: {total}" + (f" ({detail})" if detail else ""))
         for w in self.warnings:
             lines.append(f"warning: {w}")
+        lines += ["", *format_provenance(self.provenance)]
         lines.append("")
         lines.append("time: " + ", ".join(f"{k} {v:.1f} s" for k, v in self.timings_s.items()))
         return "\n".join(lines)
@@ -324,6 +330,7 @@ def evaluate(
         tau_normalization=tau_normalization,
     )
     validate_dataset(df)
+    provenance = report_provenance(manifest=df.attrs.get("workbench"))
     df = df.assign(**{c: df[c].astype(object) for c in IDENTITY_STRING_COLUMNS})  # categorical -> plain str values
     labels, sources, data, excluded, notes = prepare_conditions(df, settings)
     timings = {"validate": time.perf_counter() - t0}
@@ -372,4 +379,5 @@ def evaluate(
     return EvaluationReport(
         settings=settings, labels=labels, sources=sources, table_i=table_i, table_ii=table_ii,
         comparison=comparison, curve=curve, excluded=excluded, warnings=notes, timings_s=timings,
+        provenance=provenance,
     )
