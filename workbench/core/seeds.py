@@ -2,7 +2,8 @@
 
 Every random draw of a trial, a collection or an evaluation flows from a seed given by the user; the functions
 here turn one seed into the independent streams the parts need, so that the same seed gives the same numbers,
-serial or parallel.
+serial or parallel. `DEVELOPMENT_SEEDS` lists every seed development has looked at (with the reason), so that a
+held-out check (`workbench replicate`, from `REPLICATE_SEED_BASE`) draws from none of them.
 """
 
 from __future__ import annotations
@@ -152,3 +153,67 @@ def episode_streams(seed: int) -> EpisodeStreams:
                           sensing=tuple(np.random.default_rng(s) for s in seqs[1:1 + n]),
                           encoders=np.random.default_rng(seqs[1 + n]),
                           viewing=tuple(np.random.default_rng(s) for s in seqs[2 + n:2 + 2 * n]))
+
+
+# ------------------------------------------------------------------------------------------- development seeds
+
+
+@dataclass(frozen=True)
+class SeedUse:
+    """Seeds the workbench's development has already looked at, and why.
+
+    Attributes:
+        seeds: the seeds (collection seeds unless `domain` says otherwise).
+        reason: who used them, for what.
+        domain: "evaluation" (collection or episode seeds of evaluation trials) or "demonstration" (the
+            stable-grasp demonstrations' collection seed, `trial_seed(..., domain="demonstration")`).
+    """
+
+    seeds: range
+    reason: str
+    domain: str = "evaluation"
+
+
+#: Every seed used in development: results seen on these can have steered a choice, so a held-out check
+#: (`workbench replicate`) must draw from none of them. Episode seeds (`HandEnv.reset(seed=...)`) and collection
+#: seeds are listed together: a replicate refuses both.
+DEVELOPMENT_SEEDS: tuple[SeedUse, ...] = (
+    SeedUse(range(0, 1), "the development seed of every collection: the default of collect, reproduce, ablate and "
+                         "the evaluation's splits; every documented figure of docs/results comes from it"),
+    SeedUse(range(0, 1), "the stable-grasp demonstrations of the committed model (data/stable_grasp/README.md: "
+                         "seed 0, 3 placements per object; workbench.protocol.demonstrate)", "demonstration"),
+    SeedUse(range(0, 10), "the tests' seeds that pin outcomes (seed=0..9 in tests/: collections, trials, fits, "
+                          "the fingerprints' collections in tests/data)"),
+    SeedUse(range(0, 200), "the tests' episode seeds looped over (tests/test_holding.py, tests/test_tactile.py: "
+                           "range(200))"),
+    SeedUse(range(100, 121), "the synthetic rows' seeds 100 + trial (tests/conftest.py, tests/test_analysis.py)"),
+    SeedUse(range(123, 124), "the bench's collection (workbench.benchmarks.trials)"),
+    SeedUse(range(1000, 1001), "the alpha_o oscillation probe (docs/method.md)"),
+    SeedUse(range(4241, 4242), "the held-out check of a physics change (the lead, 2026-12-21)"),
+    SeedUse(range(6007, 6008), "the held-out reproduce, run once (docs/explanation/reproduces.md)"),
+)
+
+#: The default first seed of `workbench replicate`'s collections (base, base + 1, ...): held out, far from every
+#: development seed, never run before a replicate.
+REPLICATE_SEED_BASE = 1_000_000
+
+
+def development_uses(seeds: Any, *, domain: str = "evaluation") -> list[tuple[int, str]]:
+    """The development uses of some seeds.
+
+    Args:
+        seeds: an iterable of seeds (e.g. a replicate's `range(base, base + K)`).
+        domain: the seed domain they will be used in ("evaluation" or "demonstration").
+
+    Returns:
+        [(seed, reason)] for every seed of `seeds` that `DEVELOPMENT_SEEDS` lists in that domain, in order.
+
+    Raises:
+        ConfigError: an unknown domain.
+    """
+    if domain not in SEED_DOMAINS:
+        raise ConfigError.out_of_range("domain", domain, f"one of {', '.join(SEED_DOMAINS)}")
+    out = []
+    for seed in seeds:
+        out += [(int(seed), use.reason) for use in DEVELOPMENT_SEEDS if use.domain == domain and seed in use.seeds]
+    return out
