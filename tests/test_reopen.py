@@ -16,7 +16,7 @@ import pytest
 from conftest import stand_in_trial
 from workbench.core.errors import ConfigError, DatasetError
 from workbench.data.dataset import collect
-from workbench.data.reopen import SCENE_COLUMNS, compare_features, replay, rerun
+from workbench.data.reopen import SCENE_COLUMNS, compare_features, replay, replay_frames, rerun
 from workbench.data.schema import MANIFEST_META, read_dataset, series_path
 from workbench.data.trial_id import TrialId
 from workbench.protocol.features import FEATURE_COLUMNS
@@ -211,20 +211,39 @@ def test_a_rerun_reproduces_the_collected_row_bit_for_bit(collected, object_key,
 
 
 @pytest.mark.slow
-def test_a_replay_steps_no_physics(collected, monkeypatch):
+def test_a_replay_steps_no_physics_and_draws_the_scene_the_trial_showed(collected, monkeypatch):
     import pybullet
 
     from workbench.sim.world import World
+
+    tid = TrialId(collected, "potted_meat_can", "benchmark", 0)
+    live = []
+    rerun(tid, on_tick=live.append, record_series=False)
 
     def refuse(*args, **kwargs):
         raise AssertionError("a replay stepped the physics")
 
     monkeypatch.setattr(pybullet, "stepSimulation", refuse)
     monkeypatch.setattr(World, "step", refuse)
-    stored = replay(TrialId(collected, "potted_meat_can", "benchmark", 0))
+    stored = replay(tid)
     assert stored.replayed and stored.matches_dataset and stored.notices == []
     assert set(SCENE_COLUMNS) <= set(stored.result.series.columns)
     joints = stored.result.series[list(SCENE_JOINT_COLUMNS)].to_numpy()
     assert np.isfinite(joints).all() and joints.max() > 0.1  # the fingers closed on the object
+    frames = replay_frames(stored.result.series)
+    assert len(frames) == len(live) > 100
+    for tick, frame in zip(live, frames):  # the scene a live viewer was shown, tick for tick, bit for bit
+        assert frame.time_s == tick.time_s and frame.links.keys() == tick.frame.links.keys()
+        assert all(np.array_equal(frame.links[k], tick.frame.links[k]) for k in frame.links)
+        assert np.array_equal(frame.object_pose, tick.frame.object_pose)
     with pytest.raises(AssertionError, match="stepped the physics"):
-        rerun(TrialId(collected, "potted_meat_can", "benchmark", 0))
+        rerun(tid)
+
+
+def test_replay_frames_refuse_a_series_without_the_scene(stand_in):
+    series = replay(TrialId(stand_in, "apple", "stabilized", 0)).result.series
+    with pytest.raises(DatasetError, match="lacks the scene's columns joint_thumb_0_rad"):
+        replay_frames(series.drop(columns=["joint_thumb_0_rad"]))
+    frames = replay_frames(series.iloc[:2])
+    assert [f.time_s for f in frames] == series["t_s"].iloc[:2].tolist()
+    assert frames[0].object_pose[0] == series["obj_x_m"].iloc[0] and len(frames[0].links) > 20

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from workbench.core.errors import CatalogError, ConfigError, DatasetError
@@ -34,8 +35,10 @@ from workbench.data.trial_id import TrialId
 from workbench.protocol.features import FEATURE_COLUMNS
 from workbench.protocol.results import PHASES, PLACEMENT_COLUMNS, TrialResult
 from workbench.protocol.series import SCENE_JOINT_COLUMNS, Tick
+from workbench.sim.observation import Frame
 
-__all__ = ["DEFAULT_TRIAL_FN", "SCENE_COLUMNS", "Reopened", "compare_features", "replay", "rerun", "trial_config_of"]
+__all__ = ["DEFAULT_TRIAL_FN", "SCENE_COLUMNS", "Reopened", "compare_features", "replay", "replay_frames", "rerun",
+           "trial_config_of"]
 
 #: The protocol's trial function, as a manifest names it; the only one `rerun` can watch (`on_tick`).
 DEFAULT_TRIAL_FN = "workbench.protocol.trial:run_trial"
@@ -301,9 +304,7 @@ def _stored_series(trial_id: TrialId) -> pd.DataFrame:
     if series.empty:
         raise DatasetError(f"{path} holds no series of trial {trial_id.key} (the trial recorded none); re-simulate it "
                            "instead (without --replay)")
-    series = series.drop(columns=list(KEY_COLUMNS)).reset_index(drop=True)
-    # a column another trial had and this one did not (a union of schemas) is all null here
-    return series.loc[:, series.notna().any(axis=0) | (series.columns == "phase")]
+    return series.drop(columns=list(KEY_COLUMNS)).reset_index(drop=True)
 
 
 def _stored_result(trial_id: TrialId, row: dict[str, Any], series: pd.DataFrame) -> TrialResult:
@@ -376,3 +377,45 @@ def replay(trial_id: TrialId) -> Reopened:
                        "pose: collected before the series recorded them), so a viewer cannot draw this replay")
     return Reopened(trial_id=trial_id, row=row, result=result, matches_dataset=agree, largest_difference=None,
                     notices=notices, replayed=True)
+
+
+def replay_frames(series: pd.DataFrame) -> list[Frame]:
+    """The scene at every tick of a stored series, as a live viewer receives it (`Tick.frame`), without physics.
+
+    The hand's link poses come from the series' joint angles by PyBullet's forward kinematics (the joints are
+    set, `resetJointState`, never stepped), on a client of its own that is closed at the end; the object's pose
+    is the series' `obj_*` columns.
+
+    Args:
+        series: a stored series (`replay(...).result.series`), with `SCENE_COLUMNS`.
+
+    Returns:
+        One `Frame` per row: `time_s` from `t_s`, `links` (link -> (7,) position m, quaternion xyzw),
+        `object_pose` (7,).
+
+    Raises:
+        DatasetError: the series lacks scene columns (it was recorded before they were; the message names them).
+    """
+    from workbench.core.bullet import pybullet as p
+    from workbench.sim.env import HandEnv
+
+    missing = [c for c in SCENE_COLUMNS if c not in series.columns]
+    if missing:
+        raise DatasetError(f"the series lacks the scene's columns {', '.join(missing[:4])}"
+                           f"{' and more' if len(missing) > 4 else ''} (recorded before the series carried them); "
+                           "re-simulate the trial to see it")
+    env = HandEnv()
+    try:
+        hand = env.world.hand
+        joints = [(hand.joint_index[c[len("joint_"):-len("_rad")]], c) for c in SCENE_JOINT_COLUMNS]
+        angles = series[[c for _, c in joints]].to_numpy(dtype=float)
+        poses = series[list(SCENE_COLUMNS[1:8])].to_numpy(dtype=float)
+        times = series["t_s"].to_numpy(dtype=float)
+        frames = []
+        for k in range(len(series)):
+            for (index, _), q in zip(joints, angles[k].tolist()):
+                p.resetJointState(hand.body, index, q, physicsClientId=hand.client)
+            frames.append(Frame(time_s=float(times[k]), links=env.frame().links, object_pose=poses[k].copy()))
+        return frames
+    finally:
+        env.close()
