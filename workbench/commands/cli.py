@@ -36,6 +36,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "analyze": ("workbench.commands.analyze", "measure the mechanism: spreads, squeeze, taxels, outcomes, wrap rank"),
     "ablate": ("workbench.commands.ablate", "ablations: stabilizer layers, sensor noise, classifiers, placement spread"),
     "reproduce": ("workbench.commands.reproduce", "collect and evaluate the whole paper in one command"),
+    "replicate": ("workbench.commands.replicate", "the stabilized-vs-benchmark comparison over K independent "
+                                                  "collections"),
     "bench": ("workbench.commands.bench", "print speed figures"),
     "serve": ("workbench.commands.serve", "start the viser web UI"),
 }
