@@ -1,5 +1,5 @@
 """Trial-level speed: the physics and a fingertip read in a held pinch, whole trials beside their bare-stepping
-floor, and a collection's throughput on worker processes."""
+floor, and a collection's throughput with one worker and on worker processes."""
 
 from __future__ import annotations
 
@@ -98,14 +98,33 @@ def bench_trials(n_per_object: int = 2, *, objects: Sequence[str] = BENCH_OBJECT
             "ok_share": float(np.mean([r.ok for r in results]))}, results
 
 
-def bench_parallel(workers: int, n_trials: int, *, objects: Sequence[str] = BENCH_OBJECTS) -> float:
-    """Trials per second of a `collect` of about `n_trials` trials (both conditions) on `workers` processes."""
+def bench_scaling(workers: int, trials_per_object: int, *, objects: Sequence[str] = BENCH_OBJECTS) -> dict:
+    """The same `collect` (seed 123, both conditions) with one worker (in process) and with `workers` processes,
+    each timed from the call to the written dataset: the spawned workers' start-up and the results' travel are in
+    the N-worker figure, as they are in a real collection.
+
+    Args:
+        workers: worker processes of the parallel collection (>= 1; 1 gives efficiency 1 by definition, measured
+            once).
+        trials_per_object: trials per object and condition of each collection (>= 1).
+        objects: the objects collected.
+
+    Returns:
+        n_trials (per collection), trials_per_s_1, trials_per_s_n, workers, and efficiency:
+        trials_per_s_n / (workers * trials_per_s_1).
+    """
+    rate1 = _collect_rate(1, trials_per_object, objects)
+    rate_n = _collect_rate(workers, trials_per_object, objects) if workers > 1 else rate1
+    return {"n_trials": len(CONDITIONS) * len(objects) * trials_per_object, "trials_per_s_1": rate1,
+            "trials_per_s_n": rate_n, "workers": workers, "efficiency": rate_n / (workers * rate1)}
+
+
+def _collect_rate(workers: int, trials_per_object: int, objects: Sequence[str]) -> float:
     from workbench.data.dataset import collect
 
-    per_object = max(1, n_trials // (len(CONDITIONS) * len(objects)))
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        collect(objects=",".join(objects), trials=per_object, conditions=list(CONDITIONS),
+        collect(objects=",".join(objects), trials=trials_per_object, conditions=list(CONDITIONS),
                 out=Path(tmp) / "b.parquet", workers=workers, progress=False, seed=123)
         wall = time.perf_counter() - t0
-    return len(CONDITIONS) * len(objects) * per_object / wall
+    return len(CONDITIONS) * len(objects) * trials_per_object / wall

@@ -9,9 +9,11 @@ Sections run by default:
 - trial: wall time of one default trial, its CPU time (less sensitive to other load on the machine), and the share
   of it spent outside `stepSimulation`; the bare-stepping floor: the same episode's stepSimulation calls with its
   recorded commands replayed (`HandEnv.replay`), beside the full trial, and their ratio;
-- throughput: trials per second with one worker and with all workers, and the projected collection time of the
-  default `workbench reproduce` (30 objects x 20 trials x 2 conditions), and the part of it that is the floor's
-  stepSimulation alone (what no code outside the solver can take away at this physics step);
+- throughput: trials per second of the same collection with one worker (in process) and with `--workers` worker
+  processes, the parallel efficiency (throughput_N / (N x throughput_1)), and the projected collection time of the
+  default `workbench reproduce` (30 objects x 20 trials x 2 conditions) and the part of it that is stepSimulation
+  alone (what no code outside the solver can take away at this physics step): from the bench objects' floor, or,
+  with `--all-objects`, from whole trials of every object of the reproduce, weighted as the reproduce weighs them;
 - evaluation: wall time of the whole evaluation of a paper-sized dataset (the given `--dataset`, else
   `./reproduce/dataset.parquet` of the current directory if it exists, else a paper-sized synthetic table).
 
@@ -29,7 +31,11 @@ Sections run when named in `--only`:
 - gridsdf: the meshed objects' GridSDF build beside trimesh's signed distance on the same grid;
 - evaluation-jobs: the evaluation in process and on `--workers` processes, and whether the reports are equal.
 
-`--objects` replaces every per-object section's objects; `--scale` multiplies every section's counts (trials,
+`--all-objects` adds the per-object cost table: stepSimulation ms per simulated second over whole trials of every
+object of the default reproduce (each object and condition `--scale` x 1 trial, the reproduce's seeds), and each
+object's ratio to the tennis ball's; the throughput's projection then comes from it.
+
+`--objects` replaces every per-object section's objects (the cost table's too, the tennis ball kept); `--scale` multiplies every section's counts (trials,
 steps, reads, calls, curve repeats; at least 1 each), so that `--scale 0.01` checks that every section runs.
 """
 
@@ -44,16 +50,15 @@ from workbench.benchmarks.calls import (PRESENTATION_OBJECTS, SOLVER_OBJECTS, be
                                         bench_solver)
 from workbench.benchmarks.evaluation import bench_evaluation, evaluation_table
 from workbench.benchmarks.meshes import MESH_OBJECTS, bench_grid_build, bench_sdf_query
-from workbench.benchmarks.trials import BENCH_OBJECTS, bench_parallel, bench_physics, bench_trials
+from workbench.benchmarks.object_costs import REFERENCE_OBJECT, bench_object_costs, default_reproduce
+from workbench.benchmarks.trials import BENCH_OBJECTS, bench_physics, bench_scaling, bench_trials
 
-__all__ = ["BENCH_OBJECTS", "DEFAULT_SECTIONS", "SECTIONS", "bench_parallel", "bench_physics", "bench_trials",
-           "configure", "run"]
+__all__ = ["BENCH_OBJECTS", "DEFAULT_SECTIONS", "SECTIONS", "bench_object_costs", "bench_physics", "bench_scaling",
+           "bench_trials", "configure", "run"]
 
 DEFAULT_SECTIONS = ("physics", "trial", "throughput", "evaluation")
 SECTIONS = DEFAULT_SECTIONS + ("breakdown", "solver", "motor", "presentation", "tactile", "sdf", "gridsdf",
                                "evaluation-jobs")
-#: The default reproduce collection: 30 objects x 20 trials x 2 conditions.
-REPRODUCE_TRIALS = 1200
 
 
 def _sections(text: str) -> list[str]:
@@ -76,6 +81,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="multiplies every section's counts (trials, steps, reads, repeats; at least 1 each)")
     parser.add_argument("--dataset", type=Path, default=None, help="dataset to time the evaluation on")
     parser.add_argument("--skip-evaluation", action="store_true", help="leave the evaluation sections out")
+    parser.add_argument("--all-objects", action="store_true",
+                        help="add the per-object stepSimulation cost of every object of the default reproduce, and "
+                             "project the reproduce's stepSimulation from it")
 
 
 class _Bench:
@@ -84,6 +92,8 @@ class _Bench:
     def __init__(self, args: argparse.Namespace):
         self.args = args
         self._trials: dict | None = None
+        self._costs: dict | None = None
+        self.reproduce = default_reproduce()
 
     def count(self, base: float) -> int:
         return max(1, round(base * self.args.scale))
@@ -117,18 +127,51 @@ class _Bench:
               f"rest the motor model and the foam update); full trial / floor = {tr['trial_over_floor']:.2f}; "
               f"{tr['replay_mismatches']} of {tr['n']} replays did not end bit-identical to their trial")
 
+    def costs(self) -> dict:
+        """The per-object cost table (`--all-objects`), measured once and printed when first asked for."""
+        if self._costs is None:
+            self._costs = c = bench_object_costs(self.objects(self.reproduce.objects),
+                                                 trials_per_object=self.count(1), collection=self.reproduce)
+            conditions, rows = c["conditions"], c["objects"]
+            print(f"per-object cost: stepSimulation ms per simulated s over whole trials, {len(rows)} objects x "
+                  f"{len(conditions)} conditions, {c['trials_per_object']} trial(s) each (the default reproduce's "
+                  f"seeds)")
+            print(f"  {'object':20s}" + "".join(f" {name:>11s}" for name in (*conditions, "both"))
+                  + f" {'s per trial':>12s} {'/ ' + REFERENCE_OBJECT.replace('_', ' '):>14s}")
+            for key, row in rows.items():
+                print(f"  {key:20s}" + "".join(f" {row[name]['step_ms_per_sim_s']:11.1f}" for name in
+                                               (*conditions, "both"))
+                      + f" {row['both']['step_s_per_trial']:12.3f} {row['ratio']:14.2f}")
+        return self._costs
+
     def throughput(self) -> None:
-        tr, workers = self.trials(), self.args.workers
-        rate1 = tr["trials_per_s_1"]
-        objects = self.objects(BENCH_OBJECTS)
-        rate_n = bench_parallel(workers, self.count(4 * workers * len(objects)), objects=objects) \
-            if workers > 1 else rate1
-        print(f"throughput: {rate1:.2f} trials/s with 1 worker, {rate_n:.2f} trials/s with {workers} workers")
-        # what no code outside the solver can take away: the floor's stepSimulation time, on every worker at once
-        stepping_s = tr["floor_mean_s"] * tr["floor_step_share"]
-        print(f"default reproduce collection ({REPRODUCE_TRIALS} trials): {REPRODUCE_TRIALS / rate_n / 60:.1f} min "
-              f"projected, of which at least {REPRODUCE_TRIALS * stepping_s / workers / 60:.1f} min is stepSimulation "
+        workers, objects, reproduce = self.args.workers, self.objects(BENCH_OBJECTS), self.reproduce
+        costs = self.costs() if self.args.all_objects else None
+        sc = bench_scaling(workers, self.count(workers), objects=objects)
+        rate1, rate_n, efficiency = sc["trials_per_s_1"], sc["trials_per_s_n"], sc["efficiency"]
+        # three significant digits: a loaded machine's rates can be a few hundredths of a trial per second
+        print(f"throughput: {rate1:.3g} trials/s with 1 worker, {rate_n:.3g} trials/s with {workers} workers")
+        print(f"parallel efficiency: {efficiency:.2f} on {workers} workers (throughput_N / (N x throughput_1), the "
+              f"same collection of {sc['n_trials']} trials of {len(objects)} objects each way)")
+        n = reproduce.n_trials
+        if costs is None:
+            # what no code outside the solver can take away: the floor's stepSimulation time, on every worker at once
+            tr = self.trials()
+            stepping_s, projected_s = tr["floor_mean_s"] * tr["floor_step_share"], n / rate_n
+            source = (f"the {len(objects)} bench objects: the collection at {rate_n:.3g} trials/s, stepSimulation from "
+                      f"their trials' bare-stepping floor")
+        else:
+            # every object of the reproduce at its own cost; the collection at the parallel efficiency just measured
+            stepping_s = costs["step_s_per_trial"]
+            projected_s = n * costs["wall_s_per_trial"] / (workers * efficiency)
+            source = (f"whole trials of {costs['measured_objects']} of the default reproduce's "
+                      f"{len(reproduce.objects)} objects, each weighted by its {reproduce.trials_per_object} trials x "
+                      f"{len(reproduce.conditions)} conditions: the collection at parallel efficiency "
+                      f"{efficiency:.2f}, stepSimulation inside the trials")
+        print(f"default reproduce collection ({n} trials): {projected_s / 60:.1f} min "
+              f"projected, of which at least {n * stepping_s / workers / 60:.1f} min is stepSimulation "
               f"({stepping_s:.2f} s per trial on {workers} workers)")
+        print(f"  (projected from {source})")
 
     def evaluation(self) -> None:
         table, what = evaluation_table(self.args.dataset)
@@ -201,4 +244,6 @@ def run(args: argparse.Namespace) -> int:
     print("tactile workbench bench (wall times on this machine)")
     for name in sections:
         getattr(bench, name.replace("-", "_"))()
+    if args.all_objects:
+        bench.costs()  # printed by the throughput section when it ran, here otherwise
     return 0
