@@ -137,6 +137,22 @@ def test_clock_real_time_pause_resume_and_speed():
         PlaybackClock(0.0)
 
 
+def test_a_pause_freezes_what_is_shown_when_the_clock_is_ahead_of_it():
+    """Frames due while the simulation lagged, or unpaced playback: pausing must not show frames sent later."""
+    c = PlaybackClock(1.0, now=100.0)
+    c.pause(105.0, shown_s=2.0)  # 5 s due, 2 s shown: the simulation had sent frames up to 2 s only
+    assert c.sim_time(120.0) == pytest.approx(2.0)
+    c.resume(120.0)
+    assert c.sim_time(121.0) == pytest.approx(3.0)  # continues from the frame it froze on
+    c.pause(121.5, shown_s=4.0)  # the clock behind what is shown: it stops at its own time
+    assert c.sim_time(130.0) == pytest.approx(3.5)
+    unpaced = PlaybackClock(math.inf, now=100.0)
+    unpaced.pause(101.0, shown_s=0.7)
+    assert unpaced.sim_time(102.0) == pytest.approx(0.7)
+    unpaced.resume(102.0)
+    assert unpaced.sim_time(102.0) == math.inf
+
+
 def _frame(i: int, t: float, phase: str = "squeeze") -> Frame:
     return Frame(index=i, row={"t_s": t, "phase": phase}, links=geometry.rest_frame().links)
 

@@ -53,9 +53,16 @@ class PlaybackClock:
             return math.inf
         return self._anchor_sim + (now - self._anchor_wall) * self.speed
 
-    def pause(self, now: float) -> None:
+    def pause(self, now: float, *, shown_s: float | None = None) -> None:
+        """Freeze playback at what is shown (`shown_s`, s since the first frame) when the clock is ahead of it:
+        unpaced, or past frames the simulation has not sent yet. Without `shown_s`, at the clock's own time."""
         if not self.paused:
-            self._anchor_sim = self.sim_time(now)
+            current = self.sim_time(now)
+            if shown_s is not None:
+                current = min(current, shown_s)
+            elif math.isinf(current):
+                current = self._anchor_sim
+            self._anchor_sim = current
             self._anchor_wall = now
             self.paused, self.paused_since = True, now
 
@@ -202,7 +209,7 @@ class TrialStage:
         with self._cond:
             if not self._owns(client_id) or self._clock is None:
                 return False
-            self._clock.pause(time.monotonic())
+            self._clock.pause(time.monotonic(), shown_s=self._shown_s())
             self._cond.notify_all()
             return True
 
@@ -214,6 +221,11 @@ class TrialStage:
             self._cond.notify_all()
             return True
 
+    def _shown_s(self) -> float | None:
+        """The current trial's frame shown last (s since its first frame; None before the first)."""
+        rec, i = self._current, self.shown_index
+        return rec.frames[i].t_s - rec.frames[0].t_s if rec is not None and i >= 0 else None
+
     @property
     def paused(self) -> bool:
         return self._clock is not None and self._clock.paused
@@ -222,9 +234,7 @@ class TrialStage:
         with self._cond:
             if not self._owns(client_id) or self._clock is None:
                 return False
-            rec, i = self._current, self.shown_index
-            shown = rec.frames[i].t_s - rec.frames[0].t_s if rec is not None and i >= 0 else None
-            self._clock.set_speed(speed, time.monotonic(), shown_s=shown)
+            self._clock.set_speed(speed, time.monotonic(), shown_s=self._shown_s())
             self._cond.notify_all()
             return True
 
