@@ -130,6 +130,76 @@ def fake_command(monkeypatch):
     return install
 
 
+#: The environment variable naming the folder of `held_trial`'s hold files (a browser test's tmp_path).
+HOLD_DIR_ENV = "WORKBENCH_TEST_HOLD_DIR"
+#: How long a hold waits for its file to go before the trial goes on by itself (s): only a test that died
+#: leaves one behind, and its server is stopped with it.
+HOLD_LIMIT_S = 600.0
+
+
+def held_trial(object_key, condition, seed, *, config=None, on_tick=None):
+    """`run_trial`, stopping where a browser test asks, so that what the page shows at that point stays to be read.
+
+    `workbench serve --trial-fn conftest:held_trial` (tests/ on PYTHONPATH, `HOLD_DIR_ENV` set). A test arms a
+    hold by creating `<hold dir>/hold-<seed>-<phase>` before it asks for the trial; the trial then stops at that
+    phase's first tick (the tick is streamed first, so the stage shows it) and prints
+    `held_trial: seed S held at PHASE` until the test deletes the file, then `held_trial: seed S released at
+    PHASE`. Phase "end" holds after the last tick, before the result is returned. Once simulated it prints
+    `held_trial: seed S simulated to its end`. Without hold files it is `run_trial` itself, tick for tick.
+    """
+    import os
+    import time
+    from pathlib import Path
+
+    from workbench.protocol.trial import run_trial
+
+    folder = Path(os.environ[HOLD_DIR_ENV])
+    passed: set[str] = set()
+
+    def hold(phase):
+        passed.add(phase)
+        file = folder / f"hold-{seed}-{phase}"
+        if not file.exists():
+            return
+        print(f"held_trial: seed {seed} held at {phase}", flush=True)
+        deadline = time.monotonic() + HOLD_LIMIT_S
+        while file.exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        print(f"held_trial: seed {seed} released at {phase}", flush=True)
+
+    def tick(t):
+        if on_tick is not None:
+            on_tick(t)
+        if t.phase not in passed:
+            hold(t.phase)
+
+    kwargs = {} if config is None else {"config": config}
+    result = run_trial(object_key, condition, seed, on_tick=tick, **kwargs)
+    print(f"held_trial: seed {seed} simulated to its end", flush=True)
+    hold("end")
+    return result
+
+
+def wait_for_log(server, pattern: str, *, count: int = 1, timeout_s: float = 300.0) -> list[str]:
+    """The server's log lines matching `pattern`, once there are `count` of them (a state: log lines stay).
+
+    Args:
+        server: a `workbench.web.measure.ServerProcess`.
+        pattern: a regular expression searched in each line.
+        count: how many matching lines to wait for.
+        timeout_s: a safety net for a line that never comes (then AssertionError with the log's tail).
+    """
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while len(server.log(pattern)) < count:
+        if time.monotonic() > deadline or (server.process is not None and server.process.poll() is not None):
+            raise AssertionError(f"the server's log has {len(server.log(pattern))} of {count} lines matching "
+                                 f"{pattern!r}; its last lines:\n" + "\n".join(server.lines[-30:]))
+        time.sleep(0.05)
+    return server.log(pattern)
+
+
 def collision_extent(cid: int, body: int, axis: int) -> tuple[float, float]:
     """(min, max) of the body's contact surface along a world axis, probed with a large flat plate.
 

@@ -1,25 +1,31 @@
 """Live recognition and the ablation view in a real headless Chromium (Debian's /usr/bin/chromium, as
 tests/test_web_browser.py): `workbench serve --dataset` on a tiny real dataset the test collects (3 objects x 4
 benchmark trials), a real trial run from the page, and the top-5 panel checked after stabilize, squeeze and wrap
-with the feature set each completes. Then an `ablation.json` typed in
-the Results tab: shown inside the data directory, refused outside it.
+with the feature set each completes (the trial is held at the start of squeeze and of wrap, `conftest.held_trial`,
+so that each table stays to be read). Then an `ablation.json` typed in the Results tab: shown inside the data
+directory, refused outside it.
 """
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
 import pytest
 
 from workbench.web.measure import CHROMIUM, CLICK_JS, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
+from workbench.web.soak import settle
+
+from conftest import HOLD_DIR_ENV, wait_for_log
 
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"{CHROMIUM} is missing (apt-get install chromium)"),
 ]
 
-TIMEOUT_MS = 120_000
+#: A safety net only: every wait is for a state that stays once it has come.
+TIMEOUT_MS = 300_000
 OBJECTS = ("tennis_ball", "apple", "golf_ball")
 
 #: Records, every 50 ms, which "After <phase>" headings the page shows and the phase line's current phase,
@@ -38,6 +44,9 @@ WATCH_JS = """
   }, 50);
 }
 """
+
+#: True once the recorder's latest entry shows `n` tables.
+_RECORDED = "(n) => window.__wbLive.length > 0 && window.__wbLive[window.__wbLive.length - 1].heads.length === n"
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +82,14 @@ def test_live_recognition_after_each_phase_and_the_ablation_view(files, other, t
     from playwright.sync_api import sync_playwright
 
     root, dataset = files
-    args = ["--dataset", str(dataset), "--data-dir", str(root), "--runs-dir", str(tmp_path / "runs")]
-    with ServerProcess(args=args) as srv, sync_playwright() as pw, launch_chromium(pw) as context:
+    holds = tmp_path / "holds"
+    holds.mkdir()
+    args = ["--dataset", str(dataset), "--data-dir", str(root), "--runs-dir", str(tmp_path / "runs"),
+            "--trial-fn", "conftest:held_trial"]
+    tests = str(Path(__file__).resolve().parent)
+    env = {"PYTHONPATH": os.pathsep.join(p for p in (tests, os.environ.get("PYTHONPATH", "")) if p),
+           HOLD_DIR_ENV: str(holds)}
+    with ServerProcess(args=args, env=env) as srv, sync_playwright() as pw, launch_chromium(pw) as context:
         context.set_default_timeout(TIMEOUT_MS)
         page = context.new_page()
         wait_for_scene(page, srv.url, timeout_ms=TIMEOUT_MS)
@@ -84,12 +99,22 @@ def test_live_recognition_after_each_phase_and_the_ablation_view(files, other, t
         page.get_by_text("Run a trial: the top 5 appear after stabilize").first.wait_for()
 
         text_input(page, "seed").fill("2")
-        choose(page, "condition", "benchmark")  # after the seed: leaving the field sends it
+        settle(page)  # viser's page keeps only the latest of the GUI messages waiting for its throttle
+        choose(page, "condition", "benchmark")
+        settle(page)
+        for phase in ("squeeze", "wrap"):
+            (holds / f"hold-2-{phase}").touch()
         page.evaluate(WATCH_JS)
         assert page.evaluate(CLICK_JS, "Run trial")
+        # held at the first tick of squeeze, then of wrap: the tables of the phases ended so far stay on the page
+        # until the recorder has read them
+        for phase, tables in (("squeeze", 1), ("wrap", 2)):
+            wait_for_log(srv, rf"held_trial: seed 2 held at {phase}")
+            page.wait_for_function(_RECORDED, arg=tables)
+            (holds / f"hold-2-{phase}").unlink()
         done = page.get_by_text(re.compile(r"Trial #1 tennis_ball, benchmark, seed 2 (completed|failed \(\w+\))"))
         done.first.wait_for()
-        page.wait_for_timeout(500)  # the last update's 50 ms sample
+        page.wait_for_function(_RECORDED, arg=3)  # wrap's table follows the trial's end
         seen = page.evaluate("() => { clearInterval(window.__wbLiveTimer); return window.__wbLive; }")
         page.screenshot(path=str(tmp_path / "live_recognition.png"))
         assert "completed" in done.first.inner_text(), seen  # seed 2 of the benchmark tennis ball completes (seed 1 ends unstable)
@@ -111,7 +136,9 @@ def test_live_recognition_after_each_phase_and_the_ablation_view(files, other, t
         # is ranked again among its objects, and the tennis ball is said not to be one of them
         page.get_by_role("tab", name="Results").click()
         text_input(page, "dataset").fill(str(other))
+        settle(page)
         text_input(page, "curve repeats").fill("0")
+        settle(page)
         page.get_by_role("button", name="Evaluate").click()
         page.get_by_text(re.compile(r"Done\. Evaluated .*other\.parquet")).first.wait_for()
         page.get_by_role("tab", name="Trial").click()
@@ -126,10 +153,12 @@ def test_live_recognition_after_each_phase_and_the_ablation_view(files, other, t
         page.get_by_role("tab", name="Results").click()
         page.get_by_text("ablations (workbench ablate)").first.click()
         text_input(page, "ablation report").fill("/etc/passwd")
+        settle(page)
         page.get_by_role("button", name="Show ablations").click()
         page.get_by_text(re.compile(r"Refused: '/etc/passwd' is outside the server's data directories")).first \
             .wait_for()
         text_input(page, "ablation report").fill(str(root / "ablate"))
+        settle(page)
         page.get_by_role("button", name="Show ablations").click()
         for heading in ("1. Layers of the stabilizer", "2. Sensor noise", "3. Classifiers on the same folds",
                         "4. Placement generalisation"):

@@ -12,19 +12,28 @@ import pytest
 import trimesh
 
 from workbench.web.measure import CHROMIUM, ServerProcess, choose, launch_chromium, text_input, wait_for_scene
+from workbench.web.soak import settle
 
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"{CHROMIUM} is missing (apt-get install chromium)"),
 ]
 
-TIMEOUT_MS = 120_000
+#: A safety net only: every wait is for a state that stays once it has come.
+TIMEOUT_MS = 300_000
 
 
 def _box_stl(extents_mm=(40.0, 40.0, 40.0)) -> bytes:
     buf = io.BytesIO()
     trimesh.creation.box(extents=extents_mm).export(buf, file_type="stl")
     return buf.getvalue()
+
+
+def _fill(page, label: str, text: str) -> None:
+    """Type into a text field and let the page send it: viser's page sends field values through a 50 ms throttle
+    (`settle`), but an upload at once, so an upload right after typing could reach the server first."""
+    text_input(page, label).fill(text)
+    settle(page)
 
 
 def _upload(page, name: str, content: bytes) -> None:
@@ -45,17 +54,17 @@ def test_upload_a_mesh_then_run_a_trial_on_it(tmp_path):
         page.get_by_text("Mesh files up to 1 MB").first.wait_for()
 
         # refused: a key of the built-in set; the message of `workbench objects add` is shown
-        text_input(page, "new object key").fill("tennis_ball")
+        _fill(page, "new object key", "tennis_ball")
         _upload(page, "cube.stl", _box_stl())
         page.get_by_text(re.compile("clashes with the built-in object 'tennis_ball'")).first.wait_for()
 
         # refused: over the size limit
-        text_input(page, "new object key").fill("big_cube")
+        _fill(page, "new object key", "big_cube")
         _upload(page, "big.stl", b"\0" * 1_100_000)
         page.get_by_text(re.compile(r"accepts mesh files up to 1 MB")).first.wait_for()
 
-        text_input(page, "new object key").fill("my_cube")
-        text_input(page, "mass (g)").fill("60")
+        _fill(page, "new object key", "my_cube")
+        _fill(page, "mass (g)", "60")
         uploaded = time.perf_counter()
         _upload(page, "cube.stl", _box_stl())
         page.get_by_text(re.compile(r"my_cube \(my cube\): 40.0 x 40.0 x 40.0 mm")).first.wait_for()
@@ -71,8 +80,10 @@ def test_upload_a_mesh_then_run_a_trial_on_it(tmp_path):
         other.close()
 
         choose(page, "condition", "benchmark")
+        settle(page)
         choose(page, "speed", "as fast as simulated")
-        text_input(page, "seed").fill("4")
+        settle(page)
+        _fill(page, "seed", "4")
         page.get_by_role("button", name="Run trial").click()
         result = page.get_by_text(re.compile(r"Trial #\d+ my_cube, benchmark, seed 4 (completed|failed \(\w+\))"))
         result.first.wait_for()

@@ -67,6 +67,8 @@ class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPane
         self.scene = TrialScene(client.scene, app.rest)
         self._build_gui()
         self._set_camera("hand")
+        # the server's log names every tab that got the controls (a tab behind the token prompt has none yet)
+        print(f"workbench serve: tab {self.id} opened the workbench", flush=True)
 
     def _build_gui(self) -> None:
         gui = self.client.gui
