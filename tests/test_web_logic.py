@@ -733,3 +733,115 @@ def test_app_close_stops_its_worker_and_collection(tmp_path):
     assert job.state == "cancelled"
     with pytest.raises(ProcessLookupError):
         os.killpg(job._proc.process.pid, 0)
+
+
+# ------------------------------------------------------------------ the wide view: from a confusion to its grasps
+from workbench.core.errors import AccessError  # noqa: E402
+from workbench.web import inspect  # noqa: E402
+
+
+def _manifested(tmp_path, name="d.parquet", **kwargs):
+    """A synthetic dataset carrying a collection manifest (as `workbench collect` writes one), some rows failed."""
+    from conftest import write_dataset
+    from workbench.data.schema import read_dataset
+
+    df = read_dataset(write_dataset(tmp_path / "plain.parquet", **kwargs))
+    for k, phase in enumerate(("open", "place", "approach", "stabilize", "squeeze", "wrap")):
+        df[f"t_{phase}_end_s"] = float(k + 1)
+    failed = (df["object"] == "apple") & (df["trial"] == 1) & (df["condition"] == "stabilized")
+    df.loc[failed, ["status", "t_squeeze_end_s", "t_wrap_end_s"]] = ["dropped", math.nan, math.nan]
+    df.attrs["workbench"] = {"seed": 0, "trial_fn": "workbench.protocol.trial:run_trial"}
+    path = tmp_path / name
+    df.to_parquet(path)
+    return path
+
+
+def test_a_trial_address_names_its_dataset_and_its_trial(tmp_path):
+    assert inspect.TrialAddress.parse(" runs/a:b.parquet:apple/stabilized/3 ") == \
+        inspect.TrialAddress("runs/a:b.parquet", "apple/stabilized/3")
+    assert inspect.TrialAddress.parse("apple/benchmark/0") == inspect.TrialAddress("", "apple/benchmark/0")
+    for bad in ("", "apple/3", "d.parquet:apple"):
+        with pytest.raises(ConfigError, match="expected '<dataset>:<object>/<condition>/<trial>'"):
+            inspect.TrialAddress.parse(bad)
+    path = _manifested(tmp_path, n_trials=4)
+    tid, frame, row = inspect.resolve_trial(f"{path.name}:orange/benchmark/2", current=None, root=tmp_path,
+                                            within=[tmp_path])
+    assert (tid.key, row["object"], row["trial"], row["seed"]) == ("orange/benchmark/2", "orange", 2, 102)
+    assert inspect.resolve_trial("orange/benchmark/2", current=path, root=tmp_path, within=[tmp_path])[0] == tid
+
+
+def test_a_trial_address_that_cannot_be_opened_says_why(tmp_path):
+    from conftest import write_dataset
+
+    path = _manifested(tmp_path, n_trials=4)
+    with pytest.raises(DatasetError, match=r"trial 9 of 'apple' \(stabilized\) is not in dataset .*its trials are 0-3"):
+        inspect.resolve_trial("apple/stabilized/9", current=path, root=tmp_path, within=[tmp_path])
+    with pytest.raises(DatasetError, match="object 'pear' is not in dataset .*it holds: apple, orange, sponge"):
+        inspect.resolve_trial("pear/stabilized/0", current=path, root=tmp_path, within=[tmp_path])
+    bare = write_dataset(tmp_path / "bare.parquet", n_trials=4)
+    with pytest.raises(DatasetError, match="carries no collection manifest"):
+        inspect.resolve_trial(f"{bare}:apple/stabilized/0", current=None, root=tmp_path, within=[tmp_path])
+    with pytest.raises(AccessError, match="outside the server's data directories"):
+        inspect.resolve_trial("/etc/passwd:apple/stabilized/0", current=None, root=tmp_path, within=[tmp_path])
+    with pytest.raises(ConfigError, match="names no dataset and this tab has none yet"):
+        inspect.resolve_trial("apple/stabilized/0", current=None, root=tmp_path, within=[tmp_path])
+
+
+def test_confusion_cells_hold_the_trials_the_matrix_counts(tmp_path):
+    """The cells of the report's predictions add up to its confusion matrix, cell by cell."""
+    from workbench.data.schema import read_dataset
+    from workbench.learning.experiments import evaluate
+
+    df = read_dataset(_manifested(tmp_path, n_trials=5))
+    report = evaluate(df, feature_sets=("theta_grasp", "all"), curve_repeats=0).to_dict()
+    report = json.loads(json.dumps(report))  # as the UI reads it: report.json
+    predictions = inspect.predictions_of(report)
+    assert predictions and all(p.top for p in predictions)
+    for condition in ("stabilized", "benchmark"):
+        confusion = report["confusions"][condition]["theta_grasp"]
+        labels, counts = confusion["labels"], np.array(confusion["matrix"])
+        cells = inspect.confusion_cells(predictions, condition=condition, feature_set="theta_grasp")
+        for i, true in enumerate(labels):
+            for j, predicted in enumerate(labels):
+                trials = cells.get((true, predicted), [])
+                assert len(trials) == counts[i, j]
+                assert all(p.trial_id == f"{true}/{condition}/{p.trial}" for p in trials)
+    assert "apple/stabilized/1" not in {p.trial_id for p in predictions}  # a failed trial is in no cell
+    (true, predicted), trials = next(iter(inspect.confusion_cells(predictions, condition="stabilized",
+                                                                  feature_set="all").items()))
+    text = inspect.cell_markdown(true, predicted, trials)
+    assert f"| `{trials[0].trial_id}` | {true} | {predicted} |" in text and f"| {trials[0].fold} |" in text
+    assert f"{trials[0].top[0][0]} {trials[0].top[0][1]:+.3f}" in text
+    assert inspect.predictions_of({"settings": {}}) == []
+    with pytest.raises(ConfigError, match="a prediction of the report lacks"):
+        inspect.predictions_of({"predictions": {"stabilized": {"all": [{"trial_id": "a/stabilized/0"}]}}})
+
+
+def test_the_outcome_table_links_failed_trials_with_their_phase(tmp_path):
+    from workbench.data.schema import read_dataset
+
+    df = read_dataset(_manifested(tmp_path, n_trials=3))
+    assert inspect.failed_trials(df, condition="stabilized") == [("apple/stabilized/1", "dropped", "squeeze")]
+    text = inspect.outcome_markdown(df, condition="stabilized")
+    assert "| object | ok | dropped |" in text and "| apple | 2 | 1 |" in text and "| orange | 3 | 0 |" in text
+    assert "| `apple/stabilized/1` | dropped | squeeze |" in text
+    assert "every trial of this condition is ok" in inspect.outcome_markdown(df, condition="benchmark")
+
+
+def test_two_trials_compared_feature_by_feature_and_on_one_time_axis():
+    a = {name: 1.0 for name in FEATURE_COLUMNS}
+    b = dict(a, grasp_fin_thumb_1_deg=4.5, grasp_init_middle_2_deg=0.0)
+    text = inspect.feature_difference_markdown(a, b, feature_set="theta_grasp", names=("A x", "B y"))
+    lines = text.splitlines()
+    assert lines[2] == "| feature | A x | B y | B y − A x |"
+    assert lines[4] == "| grasp_fin_thumb_1_deg | 1.0 | 4.5 | +3.5 |"  # the largest difference first
+    assert lines[5] == "| grasp_init_middle_2_deg | 1.0 | 0.0 | -1.0 |"
+    assert len(lines) == 4 + 12
+    with pytest.raises(ConfigError, match="unknown feature set 'x'"):
+        inspect.feature_difference_markdown(a, b, feature_set="x")
+    rows_a = [{"t_s": 10.0 + 0.1 * k, "f": float(k)} for k in range(3)]
+    rows_b = [{"t_s": 0.05 * k, "f": 10.0 + k} for k in range(6)]
+    t, fa, fb = inspect.aligned_series(rows_a, rows_b, ["f"])
+    assert np.allclose(t, [0, 0.05, 0.1, 0.15, 0.2, 0.25])
+    assert np.allclose(fa[:5], [0, 0, 1, 1, 2]) and np.isnan(fa[5])  # held between ticks, NaN after its end
+    assert np.allclose(fb, [10, 11, 12, 13, 14, 15])

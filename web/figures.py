@@ -127,6 +127,21 @@ def accuracy_markdown(report: Mapping[str, Any]) -> str:
     return "\n".join(out) if out else "_the report holds no accuracy table_"
 
 
+def accuracy_summary_markdown(report: Mapping[str, Any]) -> str:
+    """The side panel's line of an evaluation: Table I's accuracy of every feature set ("All" first), short enough
+    for its width; the tables themselves are in the wide view."""
+    conditions = [c for c in ("stabilized", "benchmark") if c in report]
+    if not conditions:
+        return "_the report holds no accuracy table_"
+    names = list(report.get("settings", {}).get("feature_sets", FEATURE_SETS))
+    names = (["all"] if "all" in names else []) + [n for n in names if n != "all"]
+    rows = [f"| {FEATURE_SET_SYMBOLS.get(n, n)} | " + " | ".join(percent_of(report[c].get(n), style="markdown")
+                                                                 for c in conditions) + " |" for n in names]
+    return ("**Table I** (accuracy %; Table II, the paper's figures and the confusions: the wide results view)\n\n"
+            "| features | " + " | ".join(c[:5] + "." for c in conditions) + " |\n|---|" + "---:|" * len(conditions)
+            + "\n" + "\n".join(rows))
+
+
 def read_png(path: str | Path) -> np.ndarray:
     """A PNG file as an RGB uint8 array, shape (H, W, 3)."""
     from PIL import Image

@@ -12,6 +12,9 @@ Scene tree (names are stable; the browser tests read them):
 - `/contacts/<finger>` and `/forces/<finger>`: the taxel-centroid contact point and the force the fingertip
   applies to the object (arrow length `geometry.FORCE_ARROW_M_PER_N` per newton).
 - `/overlay`: A, B, O, C_o and the arc of alpha_o (lines and labels); toggled as a whole.
+
+A second scene of the same tab (the compare view's other trial) puts the same tree under a root, e.g.
+`/compare/hand/<link>`, and that root frame beside the first hand (`offset_m`).
 """
 
 from __future__ import annotations
@@ -98,15 +101,20 @@ class TrialScene:
     Args:
         scene: where to draw (a client's `client.scene`).
         frame: the initial state (the open hand, `geometry.rest_frame()`).
+        root: the name under which the tree is built ("": the scene's top; "/compare": a second hand).
+        offset_m: where the root frame sits (m, world): a second hand beside the first.
     """
 
-    def __init__(self, scene: viser.SceneApi, frame: Frame):
+    def __init__(self, scene: viser.SceneApi, frame: Frame, *, root: str = "",
+                 offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)):
         self.scene = scene
+        self.root = root
+        self.root_frame = scene.add_frame(root, show_axes=False, position=offset_m) if root else None
         self._lock = threading.Lock()
         self._object_key: str | None = None
         self._object_nodes: list = []
         self.updates = 0  # frames shown, for the update-rate figure
-        scene.add_grid("/grid", width=0.6, height=0.6, cell_size=0.02, section_size=0.1,
+        scene.add_grid(f"{self.root}/grid", width=0.6, height=0.6, cell_size=0.02, section_size=0.1,
                        position=(0.0, 0.0, GRID_HEIGHT_M), shadow_opacity=0.0)
         self.links: dict[str, viser.FrameHandle] = {}
         self.taxels: dict[str, viser.PointCloudHandle] = {}
@@ -114,27 +122,27 @@ class TrialScene:
         tip_to_finger = {link: f for f, link in FINGERTIP_LINK.items()}
         for i, link in enumerate(geometry.hand_links()):
             pose = frame.links[i]
-            self.links[link] = scene.add_frame(f"/hand/{link}", show_axes=False, position=pose[:3],
+            self.links[link] = scene.add_frame(f"{self.root}/hand/{link}", show_axes=False, position=pose[:3],
                                                wxyz=geometry.wxyz(pose[3:]))
             vertices, faces, color = _link_mesh(link)
             # the iCub's CAD meshes have sharp edges: flat shading draws them as machined parts (smooth normals
             # averaged over their 90 degree edges striped them dark)
-            scene.add_mesh_simple(f"/hand/{link}/visual", vertices, faces, color=color, flat_shading=True,
+            scene.add_mesh_simple(f"{self.root}/hand/{link}/visual", vertices, faces, color=color, flat_shading=True,
                                   cast_shadow=False, receive_shadow=False)
             if link in tip_to_finger:
                 self.taxels[tip_to_finger[link]] = scene.add_point_cloud(
-                    f"/hand/{link}/taxels", markers, geometry.taxel_colors(np.zeros(12)), point_size=0.0022,
+                    f"{self.root}/hand/{link}/taxels", markers, geometry.taxel_colors(np.zeros(12)), point_size=0.0022,
                     point_shape="circle", precision="float32", point_shading="flat")
-        self.object_frame = scene.add_frame("/object", show_axes=False, visible=False)
-        self.contacts = {f: scene.add_icosphere(f"/contacts/{f}", radius=0.0018, color=CONTACT_COLOR,
+        self.object_frame = scene.add_frame(f"{self.root}/object", show_axes=False, visible=False)
+        self.contacts = {f: scene.add_icosphere(f"{self.root}/contacts/{f}", radius=0.0018, color=CONTACT_COLOR,
                                                 subdivisions=2, visible=False) for f in FINGERS}
-        self.forces = {f: scene.add_arrows(f"/forces/{f}", np.zeros((1, 2, 3), np.float32), FORCE_COLOR,
+        self.forces = {f: scene.add_arrows(f"{self.root}/forces/{f}", np.zeros((1, 2, 3), np.float32), FORCE_COLOR,
                                            shaft_radius=0.0011, head_radius=0.0026, head_length=0.005,
                                            visible=False) for f in FINGERS}
-        self.overlay = scene.add_frame("/overlay", show_axes=False, visible=True)
-        self.overlay_lines = scene.add_line_segments("/overlay/lines", np.zeros((26, 2, 3), np.float32),
+        self.overlay = scene.add_frame(f"{self.root}/overlay", show_axes=False, visible=True)
+        self.overlay_lines = scene.add_line_segments(f"{self.root}/overlay/lines", np.zeros((26, 2, 3), np.float32),
                                                      OVERLAY_COLOR, thickness=0.0007, visible=False)
-        self.overlay_labels = {name: scene.add_label(f"/overlay/{name}", text, font_screen_scale=0.8,
+        self.overlay_labels = {name: scene.add_label(f"{self.root}/overlay/{name}", text, font_screen_scale=0.8,
                                                      anchor="bottom-left", visible=False)
                                for name, text in (("A", "A"), ("B", "B"), ("O", "O"), ("C_o", "C_o"),
                                                   ("alpha", "alpha_o"))}
@@ -155,7 +163,7 @@ class TrialScene:
             if spec is not None:
                 vertices, faces, color = object_mesh(spec)
                 self._object_nodes.append(self.scene.add_mesh_simple(
-                    "/object/mesh", vertices, faces, color=color, opacity=OBJECT_OPACITY, cast_shadow=False,
+                    f"{self.root}/object/mesh", vertices, faces, color=color, opacity=OBJECT_OPACITY, cast_shadow=False,
                     receive_shadow=False))
 
     def set_overlay_visible(self, visible: bool) -> None:

@@ -21,6 +21,7 @@ from workbench.web.geometry import Frame
 from workbench.web.live import FittedDataset
 from workbench.web.panels.batch import BatchPanel
 from workbench.web.panels.host import ServeSettings, SessionHost
+from workbench.web.panels.inspect import InspectPanel
 from workbench.web.panels.model import ModelPanel
 from workbench.web.panels.plots import PlotsPanel, plot_series, summary_markdown
 from workbench.web.panels.recognition import RecognitionPanel
@@ -35,7 +36,8 @@ from workbench.core.errors import AccessError, LimitError
 __all__ = ["ServeSettings", "Session", "SessionHost"]
 
 
-class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPanel, ModelPanel, PlotsPanel):
+class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPanel, ModelPanel, PlotsPanel,
+              InspectPanel):
     """The GUI and scene of one connected tab.
 
     Args:
@@ -94,6 +96,7 @@ class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPane
             gui.add_markdown(figures.settings_markdown(self.app.config.trial_config))
         self.plots_panel.dock_right()
         self.plots_panel.set_width(430)
+        self._build_inspect_panel(gui)
 
     def notify(self, title: str, body: str, *, color: str | None = None, seconds: float | None = 6.0) -> None:
         try:
@@ -179,6 +182,7 @@ class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPane
         elif self.mode == "live":
             self.status_md.content = text + f" (tab {r.client_id})."
         self.refresh_replay_list()
+        self.on_reopened_end(rec)
         if self.mode == "live":
             self.features_md.content = summary_markdown(rec)
             if len(rec):

@@ -154,8 +154,10 @@ class TrialStage:
 
     # -- requests --------------------------------------------------------------------------------------------
     def submit(self, *, object_key: str, condition: str, seed: int, client_id: int = -1,
-               speed: float = 1.0) -> tuple[TrialRequest, int]:
+               speed: float = 1.0, reopen: tuple[str, str] | None = None) -> tuple[TrialRequest, int]:
         """Queue a trial. Returns the request and how many trials are ahead of it (0: it starts now).
+
+        `reopen` (dataset path, "object/condition/trial") re-simulates a dataset's trial instead (`TrialRequest`).
 
         Raises:
             LimitError: the tab or the server already has as many trials waiting or running as `limits` allow.
@@ -166,7 +168,8 @@ class TrialStage:
                 outstanding = list(self._waiting) + ([self._current.request] if self._current is not None else [])
                 self.limits.check_trial(mine=sum(r.client_id == client_id for r in outstanding),
                                         total=len(outstanding))
-            request = TrialRequest(object_key, condition, int(seed), client_id, float(speed), next(self._ids))
+            request = TrialRequest(object_key, condition, int(seed), client_id, float(speed), next(self._ids),
+                                   reopen=reopen)
             ahead = len(self._waiting) + (1 if self._current is not None else 0)
             self._waiting.append(request)
             self._cond.notify_all()

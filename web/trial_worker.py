@@ -47,6 +47,9 @@ class TrialRequest:
         client_id: the asking tab (viser client id), or -1.
         speed: playback speed, simulated seconds per wall second; `math.inf` = as fast as simulated.
         request_id: unique, increasing.
+        reopen: a dataset's trial to re-simulate instead, (dataset path, "object/condition/trial"): the worker runs
+            `workbench.data.reopen.rerun`, with the dataset's own settings and seed, and the recording's summary
+            then says whether it matches the dataset's row (`matches_dataset`, `largest_difference`, `notices`).
     """
 
     object_key: str
@@ -55,8 +58,11 @@ class TrialRequest:
     client_id: int = -1
     speed: float = 1.0
     request_id: int = 0
+    reopen: tuple[str, str] | None = None
 
     def label(self) -> str:
+        if self.reopen is not None:
+            return f"#{self.request_id} {self.reopen[1]} of {os.path.basename(self.reopen[0])}"
         return f"#{self.request_id} {self.object_key}, {self.condition}, seed {self.seed}"
 
 
@@ -211,7 +217,7 @@ def _worker_main(requests: Any, events: Any, trial_fn: StreamingTrialFunction | 
         if msg is None:
             return
         # each request carries the server's config of that trial (it changes when the browser adds an object)
-        _, rid, object_key, condition, seed, config = msg
+        _, rid, object_key, condition, seed, config, reopen = msg
         events.put(("started", rid))
         counter = itertools.count()
         reported: set[str] = set()
@@ -226,6 +232,13 @@ def _worker_main(requests: Any, events: Any, trial_fn: StreamingTrialFunction | 
             events.put(("frame", rid, _frame_of(tick, next(counter))))
 
         try:
+            if reopen is not None:  # a dataset's trial: its own settings, trial function and seed
+                from workbench.data.reopen import rerun
+                from workbench.data.trial_id import TrialId
+
+                again = rerun(TrialId.parse_key(reopen[0], reopen[1]), record_series=False, on_tick=on_tick)
+                events.put(("done", rid, again.result.status, again.result.message, again.summary()))
+                continue
             kwargs = {"on_tick": on_tick}
             if config is not None:
                 kwargs["config"] = config
@@ -359,7 +372,7 @@ class TrialWorker:
                 raise WorkbenchError(f"trial {self._current.request.label()} is still running")
             self._current = rec
         r = rec.request
-        self._requests.put(("run", r.request_id, r.object_key, r.condition, int(r.seed), self.config))
+        self._requests.put(("run", r.request_id, r.object_key, r.condition, int(r.seed), self.config, r.reopen))
 
     def set_config(self, config: Any) -> None:
         """The `TrialConfig` of the trials run from now on (sent with each; the process keeps running)."""

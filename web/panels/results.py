@@ -33,6 +33,10 @@ class ResultsPanel:
         self.evaluate_button = gui.add_button("Evaluate", icon=viser.Icon.PLAYER_PLAY, color="green")
         self.eval_progress = gui.add_progress_bar(0.0, animated=False, visible=False)
         self.eval_md = gui.add_markdown("No evaluation yet.")
+        # Tables I and II, the confusions and the trials behind them need more than this panel's width: they are in
+        # the wide view (`workbench.web.panels.inspect`), which this button opens
+        self.wide_button = gui.add_button("Open the wide results view", icon=viser.Icon.TABLE, disabled=True,
+                                          hint="tables, confusions you can click, outcomes, compare, feature space")
         self.accuracy_md = gui.add_markdown("")
         self.bars_image = gui.add_image(np.full((8, 8, 3), 255, np.uint8), label="accuracy, stabilized vs benchmark",
                                         format="png", visible=False)
@@ -46,6 +50,7 @@ class ResultsPanel:
                                          label="accuracy vs training trials per object", format="png",
                                          visible=False)
         self.evaluate_button.on_click(lambda event: self._start_evaluation())
+        self.wide_button.on_click(lambda event: self.show_wide())
         self.confusion_condition.on_update(lambda event: self._show_confusion())
         self.confusion_set.on_update(lambda event: self._show_confusion())
         with gui.add_folder("ablations (workbench ablate)", expand_by_default=False):
@@ -97,7 +102,9 @@ class ResultsPanel:
         self.eval_md.content = (f"**Done.** Evaluated `{job.dataset}` in {job.elapsed_s:.0f} s. The Trial tab "
                                 "recognizes your trials with it (live recognition).")
         self.poll_recognition()
-        self.accuracy_md.content = figures.accuracy_markdown(job.report)
+        self.accuracy_md.content = figures.accuracy_summary_markdown(job.report)
+        self.wide_button.disabled = False
+        self.on_evaluation_done(job)  # the tables, confusions and outcomes in the wide view
         self._show_image(self.bars_image, job.image("accuracy_bars.png"))
         self._show_image(self.curve_image, job.image("accuracy_vs_training_trials.png"))
         conditions = [c for c in CONDITIONS if c in job.report.get("confusions", {})]
