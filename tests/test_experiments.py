@@ -425,9 +425,11 @@ def test_same_seed_same_report_whatever_the_row_order():
     other_seed = evaluate(df, **{**kwargs, "seed": 6}).to_dict()
     for d in (a, b, shuffled, other_seed):
         d.pop("timings")
+        d.pop("provenance")  # the commit and its dirty flag, which another engineer's edit can flip in between
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     # the row order only changes the presentation order of the confusion matrices
-    for key in ("stabilized", "benchmark", "ycb_only", "comparison", "curve", "excluded"):
+    for key in ("stabilized", "benchmark", "ycb_only", "comparison", "curve", "excluded", "predictions",
+                "paper_confusions"):
         assert shuffled[key] == a[key]
     conf_a, conf_s = a["confusions"]["benchmark"]["theta_grasp"], shuffled["confusions"]["benchmark"]["theta_grasp"]
     perm = [conf_s["labels"].index(o) for o in conf_a["labels"]]
@@ -443,6 +445,7 @@ def test_the_report_is_the_same_in_process_and_on_two_workers():
     serial, parallel = evaluate(df, n_jobs=1, **kwargs).to_dict(), evaluate(df, n_jobs=2, **kwargs).to_dict()
     for d in (serial, parallel):
         d.pop("timings")
+        d.pop("provenance")
         assert d["settings"].pop("n_jobs") in (1, 2)
     assert json.dumps(serial, sort_keys=True) == json.dumps(parallel, sort_keys=True)
 
