@@ -50,12 +50,17 @@ def test_pca_is_the_standardized_principal_plane(df):
     assert apart > spread
 
 
-def test_same_seed_same_coordinates_and_tsne_is_seeded(df):
+def test_same_data_same_coordinates(df):
+    a, b = project(df, feature_set="all"), project(df, feature_set="all")
+    assert np.array_equal(a.xy, b.xy)
+    assert a.coordinates()[a.trial_ids[3]] == (float(a.xy[3, 0]), float(a.xy[3, 1]))
+
+
+@pytest.mark.slow  # scikit-learn's t-SNE took 74 s on this busy 2-core machine, for 19 points
+def test_tsne_is_seeded(df):
     a = project(df, feature_set="all", method="tsne", seed=4, condition="stabilized")
     b = project(df, feature_set="all", method="tsne", seed=4, condition="stabilized")
-    assert np.array_equal(a.xy, b.xy) and a.explained is None
-    assert np.array_equal(project(df, feature_set="all").xy, project(df, feature_set="all").xy)
-    assert a.coordinates()[a.trial_ids[3]] == (float(a.xy[3, 0]), float(a.xy[3, 1]))
+    assert np.array_equal(a.xy, b.xy) and a.explained is None and a.xy.shape == (19, 2)
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
