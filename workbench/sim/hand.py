@@ -160,7 +160,8 @@ class Hand:
         except ValueError:
             raise ConfigError(f"motor {motor!r} takes no voltage command; voltage motors: "
                               f"{', '.join(VOLTAGE_MOTORS)}") from None
-        self._command_list[i] = float(np.clip(command, -1.0, 1.0))
+        # min/max: np.clip's float, without its dispatch (the controllers command at every tick)
+        self._command_list[i] = min(max(float(command), -1.0), 1.0)
 
     @property
     def commands(self) -> np.ndarray:
@@ -200,7 +201,7 @@ class Hand:
             raise ConfigError(f"motor {motor!r} is not position-controlled; position motors: "
                               f"{', '.join(self.position_targets)}")
         lo, hi = self.motor_limits[motor]
-        self.position_targets[motor] = float(np.clip(q_rad, lo, hi))
+        self.position_targets[motor] = min(max(float(q_rad), lo), hi)
         self._targets_dirty = True
 
     def reset(self, motor_positions: dict[str, float]) -> None:
@@ -360,12 +361,14 @@ class Hand:
         pose is computed once (the same arithmetic, so the same bits, as one `finger_link_pose` call per link)."""
         pos, rot = self._base_pose
         out = []
+        rz = np.eye(3)  # the joint's rotation about its z, filled in place (a nested-list array costs more)
         for j in range(up_to + 1):
             name = f"{finger}_{j}"
             xyz, r0 = self._origins[name]
             c, s = math.cos(q_rad[name]), math.sin(q_rad[name])
+            rz[0, 0], rz[0, 1], rz[1, 0], rz[1, 1] = c, -s, s, c
             pos = pos + rot @ xyz
-            rot = rot @ r0 @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            rot = rot @ r0 @ rz
             out.append((pos, rot))
         return out
 

@@ -53,6 +53,7 @@ module reads a fingertip in a PyBullet scene (`Fingertip`, `ObjectGeometry`) and
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,7 @@ from workbench.sim.taxel_response import (PROBE_BOX_HALF_M, PROBES, Imperfection
                                           cell_intrusion, fallback_loads, finalize_counts, force_estimate_n,
                                           force_vector_counts, object_points, pad_probe_pose, pressure_loads,
                                           probe_counts, responses_from_loads, sparse_loads, taxel_responses)
+from workbench.sim.taxel_response import _sparse_loads
 from workbench.sim.taxels import (CALIBRATION_SPHERE_RADIUS_M, CALIBRATION_STIFFNESS_N_PER_M, CAP_CENTER_X_M,
                                   COVER_RADIUS_M, MAX_COUNTS, N_TAXELS, PAD_POINT_TAXEL_M, PAD_START_X_M, PAD_TAXELS,
                                   SENSOR_RADIUS_M,
@@ -77,6 +79,9 @@ __all__ = ["CALIBRATION_SPHERE_RADIUS_M", "CALIBRATION_STIFFNESS_N_PER_M", "CAP_
            "responses_from_loads", "sensor_geometry", "sparse_loads", "taxel_responses"]
 
 
+_POSE_BITS = struct.Struct("7d")
+
+
 @dataclass(frozen=True)
 class ObjectGeometry:
     """What a fingertip needs to feel a body: its SDF and its object frame in its inertial (base) frame.
@@ -90,6 +95,33 @@ class ObjectGeometry:
     sdf: object
     frame_in_base_rotation: np.ndarray
     frame_in_base_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        # the last base pose `frame_in_world` was asked for and its answer: the fingertips read at one physics
+        # state ask for the same pose, one after the other
+        object.__setattr__(self, "_last_frame", (None, None))
+
+    def frame_in_world(self, base_position_m, base_orientation_xyzw) -> tuple[np.ndarray, np.ndarray]:
+        """The object frame in the world, from the body's base pose as PyBullet reports it.
+
+        Args:
+            base_position_m: (3,) the base (inertial) frame's position (m), `getBasePositionAndOrientation`'s.
+            base_orientation_xyzw: (4,) its orientation.
+
+        Returns:
+            (rotation (3, 3) world -> object frame (the transpose of object -> world), the object frame's origin
+            (3,) in the world, m). Computed once per base pose: asked again with the same pose (the next
+            fingertip read at the same physics state), the same arrays come back.
+        """
+        # the pose's bits as the key: equal floats of another sign of zero must not share an answer
+        key = _POSE_BITS.pack(*base_position_m, *base_orientation_xyzw)
+        last_key, frame = self._last_frame
+        if key != last_key:
+            rot_bw = _quat_matrix(base_orientation_xyzw)
+            rot_ow = rot_bw @ self.frame_in_base_rotation  # object -> world
+            frame = (rot_ow.T, np.array(base_position_m) + rot_bw @ self.frame_in_base_m)
+            object.__setattr__(self, "_last_frame", (key, frame))
+        return frame
 
     @classmethod
     def of_body(cls, client: int, body: int, sdf) -> "ObjectGeometry":
@@ -132,6 +164,8 @@ class Fingertip:
         self._rng: np.random.Generator | None = None
         self._imperfections: Imperfections | None = None
         self._geo = sensor_geometry(config)
+        self._spacing_m = config.sample_spacing_m
+        self._gain = config.gain_counts_per_n
 
     def contacts(self, other_body: int | None = None) -> dict[int, list]:
         """PyBullet contact points of the link that carry force, per body (other_body only, if given)."""
@@ -165,14 +199,12 @@ class Fingertip:
             g = self.geometry.get(body)
             if g is not None:
                 com_pos, com_orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
-                rot_bw = _quat_matrix(com_orn)
-                rot_ow = rot_bw @ g.frame_in_base_rotation  # object -> world
-                org_ow = np.array(com_pos) + rot_bw @ g.frame_in_base_m
+                rot_ow_t, org_ow = g.frame_in_world(com_pos, com_orn)  # object -> world, transposed; origin
                 # sample points: link frame -> world -> object frame, in one affine map
-                a = rot_ow.T @ rot_lw
-                b = rot_ow.T @ (origin - org_ow)
+                a = rot_ow_t @ rot_lw
+                b = rot_ow_t @ (origin - org_ow)
                 sdf = g.sdf.distance((a @ geo.points_link_t + b[:, None]).T)
-                sparse = sparse_loads(-sdf, force, cfg)
+                sparse = _sparse_loads(-sdf, force, self._spacing_m, geo.areas_m2)
             if sparse is None:
                 # the solver's margin (or a body without geometry): a patch at the force-weighted contact point
                 pts_w = np.array([c[5] for c in cps])
@@ -182,7 +214,7 @@ class Fingertip:
                 out += responses_from_loads(loads, cfg)
             else:
                 idx, loads = sparse
-                out += cfg.gain_counts_per_n * (loads @ geo.blur_t[idx])
+                out += self._gain * (loads @ geo.blur_t[idx])
         return out
 
     def read(self, other_body: int | None = None, rng: np.random.Generator | None = None) -> np.ndarray:

@@ -29,7 +29,9 @@ def cell_intrusion(intrusion_m: np.ndarray, spacing_m: float) -> np.ndarray:
     """
     rho = 0.5 * spacing_m
     d = np.asarray(intrusion_m, dtype=float)
-    ramp = np.square(np.clip(d + rho, 0.0, 2.0 * rho)) / (4.0 * rho)
+    # np.minimum/np.maximum in place of np.clip (the same floats, without clip's Python-level dispatch: this runs
+    # at every fingertip read)
+    ramp = np.square(np.minimum(np.maximum(d + rho, 0.0), 2.0 * rho)) / (4.0 * rho)
     return np.where(d >= rho, d, ramp)
 
 
@@ -51,10 +53,16 @@ def pressure_loads(intrusion_m: np.ndarray, normal_force_n: float, config: Tacti
 def sparse_loads(intrusion_m: np.ndarray, normal_force_n: float,
                   config: TactileConfig) -> tuple[np.ndarray, np.ndarray] | None:
     """The loaded points only: (indices, loads N); None without intrusion. Same model as `pressure_loads`."""
-    idx = np.flatnonzero(intrusion_m > -0.5 * config.sample_spacing_m)
+    return _sparse_loads(intrusion_m, normal_force_n, config.sample_spacing_m, sensor_geometry(config).areas_m2)
+
+
+def _sparse_loads(intrusion_m: np.ndarray, normal_force_n: float, spacing_m: float,
+                  areas_m2: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """`sparse_loads` with the settings it needs already looked up (a fingertip read holds them)."""
+    idx = np.flatnonzero(intrusion_m > -0.5 * spacing_m)
     if idx.size == 0:
         return None
-    weight = cell_intrusion(intrusion_m[idx], config.sample_spacing_m) * sensor_geometry(config).areas_m2[idx]
+    weight = cell_intrusion(intrusion_m[idx], spacing_m) * areas_m2[idx]
     total = weight.sum()
     if not total > 0:
         return None
@@ -142,7 +150,9 @@ def finalize_counts(raw: np.ndarray, config: TactileConfig, rng: np.random.Gener
         s = imperfections.gain * s + (baseline - config.touch_threshold_counts)
         if config.noise_counts > 0 and rng is not None:
             s += config.noise_counts * rng.standard_normal(N_TAXELS)
-    return np.clip(np.rint(s), 0.0, MAX_COUNTS) + 0.0  # + 0.0: no negative zero (it printed as "-0")
+    # np.maximum/np.minimum: np.clip's floats without its Python-level dispatch (twice per control tick);
+    # + 0.0: no negative zero (it printed as "-0")
+    return np.minimum(np.maximum(np.rint(s), 0.0), MAX_COUNTS) + 0.0
 
 
 def force_vector_counts(counts: np.ndarray) -> np.ndarray:
