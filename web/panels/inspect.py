@@ -398,6 +398,7 @@ class InspectPanel:
         if ia >= 0:
             with self._lock:
                 self.mode, self.replaying = "replay", a
+            self.live_button.disabled = False  # the Trial tab's "Back to live" leaves the comparison
             self._show(a, ia, plots=True, status=f"compare: A {self._compare['keys'][0]}")
         if ib >= 0:
             with self.client.atomic():
@@ -443,7 +444,7 @@ class InspectPanel:
             color = PALETTE[k % len(PALETTE)]
             cloud = scene.add_point_cloud(f"/feature_space/{obj}", points[mask].astype(np.float32),
                                           np.tile(np.array(color, np.uint8), (int(mask.sum()), 1)),
-                                          point_size=0.012, point_shape="circle")
+                                          point_size=0.012, point_shape="circle", precision="float32")
             cloud.on_click(lambda e: self._space_clicked(e.ray_origin, e.ray_direction))
             self._space_nodes.append(cloud)
             legend.append(f"<span style='color:rgb{color}'>●</span> {obj} ({int(mask.sum())})")
