@@ -1,0 +1,120 @@
+"""The wide view in a real headless Chromium (issue 29): from a confusion cell to its trial, reopened and equal to
+its dataset row.
+
+A tiny dataset is collected once (2 objects x 4 stabilized trials, 1 worker: about a minute and a half) and
+evaluated from the page; `workbench serve` runs in a subprocess (`workbench.web.measure.ServerProcess`). Every wait
+is for a state that stays: a line of the page that only the next action replaces, or the server's log.
+
+`WORKBENCH_SCREENSHOTS=docs python -m pytest -m browser tests/test_web_inspect_browser.py` also writes the guide's
+screenshots (docs/web_wide_results.png, docs/web_confusion_cell.png) at 1280 x 800.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from workbench.web.measure import CHROMIUM, ServerProcess, launch_chromium, text_input, wait_for_scene
+from workbench.web.soak import settle
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"{CHROMIUM} is missing (apt-get install chromium)"),
+]
+
+TIMEOUT_MS = 180_000
+OBJECTS = ("apple", "baseball")
+SHOTS = os.environ.get("WORKBENCH_SCREENSHOTS")
+
+
+def _shot(page, name: str) -> None:
+    if SHOTS:
+        for close in page.locator("button.mantine-Notification-closeButton").all():
+            try:
+                close.click(timeout=2_000)  # the notifications would cover the view
+            except Exception:  # noqa: BLE001 - one that closed by itself meanwhile
+                pass
+        page.screenshot(path=str(Path(SHOTS) / name))
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("inspect-runs")
+    out = runs / "tiny.parquet"
+    subprocess.run([sys.executable, "-m", "workbench.commands.cli", "collect", "--objects", ",".join(OBJECTS), "--trials", "4",
+                    "--conditions", "stabilized", "--workers", "1", "--no-progress", "--out", str(out)],
+                   check=True, timeout=900)
+    from workbench.data.schema import read_dataset
+
+    return out, read_dataset(out)
+
+
+@pytest.fixture(scope="module")
+def server(dataset):
+    path, _ = dataset
+    srv = ServerProcess(args=["--runs-dir", str(path.parent), "--dataset", str(path)]).start()
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="module")
+def page(server, dataset):
+    """One tab that has evaluated the dataset; the tests use its wide view in turn."""
+    from playwright.sync_api import sync_playwright
+
+    path, _ = dataset
+    with sync_playwright() as pw, launch_chromium(pw, viewport=(1280, 800)) as context:
+        context.set_default_timeout(TIMEOUT_MS)
+        tab = context.new_page()
+        wait_for_scene(tab, server.url, timeout_ms=TIMEOUT_MS)
+        tab.get_by_label("speed", exact=True).click()
+        tab.get_by_role("option", name="as fast as simulated", exact=True).click()
+        tab.get_by_role("tab", name="Results", exact=True).click()
+        text_input(tab, "dataset").fill(str(path))
+        text_input(tab, "curve repeats").fill("0")
+        settle(tab)
+        tab.get_by_role("button", name="Evaluate").click()
+        tab.get_by_text(re.compile(r"stabilized, all: 8 trials, \d+ misrecognized")).first.wait_for(
+            timeout=TIMEOUT_MS)
+        yield tab
+
+
+def _wait_log(server, pattern: str, timeout_s: float = TIMEOUT_MS / 1000) -> list[str]:
+    deadline = time.monotonic() + timeout_s
+    while not server.log(pattern) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return server.log(pattern)
+
+
+def test_the_wide_view_shows_the_tables_and_a_cell_opens_a_trial_equal_to_its_row(page, server, dataset):
+    _, frame = dataset
+    # Tables I and II with the paper's column, uncut in the wide panel
+    for text in ("Table I: all objects", "Table II: YCB objects only", "stabilized (paper)"):
+        assert page.get_by_text(text).filter(visible=True).count() >= 1
+    _shot(page, "web_wide_results.png")
+    rows = page.get_by_text(re.compile(r"^(apple|baseball) →$")).filter(visible=True)
+    assert rows.count() == len(OBJECTS)  # one row of cells per true object
+    cell = page.get_by_role("button", name=re.compile(r"^(apple|baseball) ×\d+$")).filter(visible=True).first
+    label = cell.inner_text().strip()
+    cell.click()
+    listed = page.get_by_text(re.compile(r"(recognized|taken for)\s+\w+: \d+ trials?")).filter(visible=True).first
+    listed.wait_for()
+    assert _wait_log(server, rf"lists cell \w+ -> {label.split(' ×')[0]}: {label.split('×')[1]} trials")
+    first = page.get_by_role("button", name=re.compile(r"^(apple|baseball)\/stabilized\/\d+$")).filter(
+        visible=True).first
+    key = first.inner_text().strip()
+    _shot(page, "web_confusion_cell.png")
+    first.click()
+    # the trial is simulated again by the trial worker; its 45 features equal the dataset's row
+    verdict = page.get_by_text(re.compile(rf"Trial {re.escape(key)} of tiny.parquet \(ok\): matches the dataset's "
+                                          r"row: status ok and all 45 features equal")).filter(visible=True).first
+    verdict.wait_for(timeout=TIMEOUT_MS)
+    assert _wait_log(server, rf"reopened {re.escape(key)} of .*tiny.parquet: matches_dataset=True")
+    obj, _, trial = key.split("/")
+    assert frame[(frame["object"] == obj) & (frame["trial"] == int(trial))]["status"].item() == "ok"
