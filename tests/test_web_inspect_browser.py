@@ -118,3 +118,15 @@ def test_the_wide_view_shows_the_tables_and_a_cell_opens_a_trial_equal_to_its_ro
     assert _wait_log(server, rf"reopened {re.escape(key)} of .*tiny.parquet: matches_dataset=True")
     obj, _, trial = key.split("/")
     assert frame[(frame["object"] == obj) & (frame["trial"] == int(trial))]["status"].item() == "ok"
+
+
+def test_the_page_address_opens_a_trial(server, page, dataset):
+    """`/?trial=<dataset>:<object>/<condition>/<trial>` opens that trial in a new tab, which says how it went."""
+    path, _ = dataset
+    tab = page.context.new_page()
+    wait_for_scene(tab, f"{server.url}/?trial={path}:baseball/stabilized/3", timeout_ms=TIMEOUT_MS)
+    tab.get_by_text(re.compile(r"Trial baseball/stabilized/3 of tiny.parquet \(\w+\): (matches|differs from) the "
+                               r"dataset's row")).filter(visible=True).first.wait_for(timeout=TIMEOUT_MS)
+    assert "trial=" not in tab.url  # the page took the parameter out of its address bar
+    assert _wait_log(server, r"reopened baseball/stabilized/3 of .*tiny.parquet: matches_dataset=True")
+    tab.close()
