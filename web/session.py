@@ -106,7 +106,9 @@ class Session(TrialPanel, ReplayPanel, RecognitionPanel, BatchPanel, ResultsPane
 
     def refuse(self, where: viser.GuiMarkdownHandle, error: Exception) -> None:
         """Show why an input was refused, in the panel and as a notification."""
-        where.content = f"⚠ **Refused:** {error}"
+        # the message as text: markdown would take a "<trial>" in it for an HTML tag and drop it
+        text = str(error).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+        where.content = f"⚠ **Refused:** {text}"
         print(f"workbench serve: tab {self.id} refused: {error}", flush=True)  # the server's log says it too
         title = {LimitError: "Over a limit of this server", AccessError: "Not allowed on this server"}.get(
             type(error), "Invalid input")
