@@ -445,9 +445,18 @@ class InspectPanel:
             cloud = scene.add_point_cloud(f"/feature_space/{obj}", points[mask].astype(np.float32),
                                           np.tile(np.array(color, np.uint8), (int(mask.sum()), 1)),
                                           point_size=0.012, point_shape="circle", precision="float32")
-            cloud.on_click(lambda e: self._space_clicked(e.ray_origin, e.ray_direction))
             self._space_nodes.append(cloud)
             legend.append(f"<span style='color:rgb{color}'>●</span> {obj} ({int(mask.sum())})")
+        # viser's point clouds take no clicks: a faint square under the plot does, and the click's ray picks the
+        # nearest point on the plot's plane
+        half = SPACE_SIDE_M * 0.55
+        pad = scene.add_mesh_simple(
+            "/feature_space/pad", vertices=np.array([[-half, -half, 0.0], [half, -half, 0.0], [half, half, 0.0],
+                                                     [-half, half, 0.0]], np.float32),
+            faces=np.array([[0, 1, 2], [0, 2, 3]], np.uint32), color=(200, 200, 200), opacity=0.15,
+            side="double", position=tuple(SPACE_CENTRE_M - [0, 0, 0.001]))
+        pad.on_click(lambda e: self._space_clicked(e.ray_origin, e.ray_direction))
+        self._space_nodes.append(pad)
         self._space_ring = scene.add_icosphere("/feature_space/selected", radius=0.014, color=(0, 0, 0),
                                                opacity=0.35, visible=False)
         self._space_nodes.append(self._space_ring)
