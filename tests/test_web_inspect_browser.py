@@ -1,5 +1,5 @@
 """The wide view in a real headless Chromium (issue 29): from a confusion cell to its trial, reopened and equal to
-its dataset row.
+its dataset row; two trials compared; the feature space; trial ids the page refuses.
 
 A tiny dataset is collected once (2 objects x 4 stabilized trials, 1 worker: about a minute and a half) and
 evaluated from the page; `workbench serve` runs in a subprocess (`workbench.web.measure.ServerProcess`). Every wait
@@ -33,13 +33,19 @@ OBJECTS = ("apple", "baseball")
 SHOTS = os.environ.get("WORKBENCH_SCREENSHOTS")
 
 
+def _close_notifications(page) -> None:
+    """Close the page's notifications: viser's "Software WebGL rendering detected" notice, shown from the page's
+    start on a machine without a GPU, sits over the wide view's tab bar until it is closed."""
+    for close in page.locator("button.mantine-Notification-closeButton").all():
+        try:
+            close.click(timeout=2_000)
+        except Exception:  # noqa: BLE001 - one that closed by itself meanwhile
+            pass
+
+
 def _shot(page, name: str) -> None:
     if SHOTS:
-        for close in page.locator("button.mantine-Notification-closeButton").all():
-            try:
-                close.click(timeout=2_000)  # the notifications would cover the view
-            except Exception:  # noqa: BLE001 - one that closed by itself meanwhile
-                pass
+        _close_notifications(page)  # the notifications would cover the view
         page.screenshot(path=str(Path(SHOTS) / name))
 
 
@@ -130,3 +136,53 @@ def test_the_page_address_opens_a_trial(server, page, dataset):
     assert "trial=" not in tab.url  # the page took the parameter out of its address bar
     assert _wait_log(server, r"reopened baseball/stabilized/3 of .*tiny.parquet: matches_dataset=True")
     tab.close()
+
+
+def test_the_compare_view_shows_two_trials(page, server):
+    _close_notifications(page)
+    page.get_by_role("tab", name="Compare").click()
+    text_input(page, "trial A").fill("apple/stabilized/1")
+    text_input(page, "trial B").fill("baseball/stabilized/2")
+    settle(page)
+    page.get_by_role("button", name="Compare", exact=True).click()
+    page.get_by_text(re.compile(r"A\W+= apple/stabilized/1 \(\w+, [\d.]+ s\) in front, B\W+= baseball/stabilized/2")) \
+        .filter(visible=True).first.wait_for(timeout=TIMEOUT_MS)
+    assert _wait_log(server, r"compares apple/stabilized/1 with baseball/stabilized/2")
+    # both hands are in the scene, B's beside A's, and the features' differences are listed
+    names = set(page.evaluate("() => Object.keys(window.__viserSceneTree.getState())"))
+    assert {"/hand/r_hand_thumb_3", "/compare/hand/r_hand_thumb_3", "/compare/object/mesh"} <= names
+    page.get_by_text("B baseball/stabilized/2 − A apple/stabilized/1").filter(visible=True).first.wait_for()
+    _shot(page, "web_compare.png")
+
+
+def test_the_feature_space_draws_every_ok_trial(page, server, dataset):
+    _close_notifications(page)
+    _, frame = dataset
+    ok = frame[frame["status"] == "ok"]
+    page.get_by_role("tab", name="Feature space").click()
+    page.get_by_role("button", name="Draw the feature space").click()
+    page.get_by_text(f"{len(ok)} ok trials drawn").filter(visible=True).first.wait_for()
+    assert _wait_log(server, rf"drew the feature space: {len(ok)} points, {ok['object'].nunique()} objects")
+    # one point cloud per object, holding that object's ok trials
+    counts = page.evaluate("""(objects) => Object.fromEntries(objects.map(o => {
+        const node = window.__viserSceneTree.getState()['/feature_space/' + o];
+        const props = node && node.message ? (node.message.props || node.message) : null;
+        return [o, props && props.points ? props.points.byteLength / 12 : -1]; }))""",
+                           list(ok["object"].unique()))
+    assert counts == {o: int((ok["object"] == o).sum()) for o in ok["object"].unique()}
+    _shot(page, "web_feature_space.png")
+
+
+def test_trial_ids_the_page_cannot_open_are_refused_by_name(page, dataset):
+    _close_notifications(page)
+    path, _ = dataset
+    page.get_by_role("tab", name="Reopen").click()
+    for typed, message in ((f"{path}:apple/stabilized/9", r"trial 9 of 'apple' \(stabilized\) is not in dataset "
+                                                          r".*its trials are 0-3"),
+                           ("/etc/passwd:apple/stabilized/0", r"'/etc/passwd' is outside the server's data "
+                                                              "directories"),
+                           ("apple/3", r"trial id 'apple/3': expected '<dataset>:<object>/<condition>/<trial>'")):
+        text_input(page, "trial id").fill(typed)
+        settle(page)
+        page.get_by_role("button", name="Open trial").click()
+        page.get_by_text(re.compile("Refused: " + message)).filter(visible=True).first.wait_for()
