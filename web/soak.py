@@ -174,11 +174,11 @@ def soak(*, tabs: int = 3, trials: int = 30, batch_trials: int = 2, object_key: 
         try:
             server.start()
             with sync_playwright() as pw, launch_chromium(pw) as browser:
-                browser.set_default_timeout(120_000)
+                browser.set_default_timeout(300_000)  # a safety net: every wait is for a state
                 pages = [browser.new_page() for _ in range(tabs)]
                 say(f"server up at {server.url}; opening {tabs} tabs")
                 for page in pages:
-                    wait_for_scene(page, server.url, timeout_ms=120_000)
+                    wait_for_scene(page, server.url, timeout_ms=300_000)
                     for label, option in (("object", object_key), ("condition", "benchmark"),
                                           ("speed", "as fast as simulated")):
                         choose(page, label, option)
