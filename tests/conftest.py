@@ -4,6 +4,10 @@ worker, and a stand-in `workbench` command for the web UI's background jobs (`fa
 The `slow` marker (pyproject.toml) marks every test that runs full simulated trials, collections on worker
 processes or Ray, whole ablations, or other work of seconds; `pytest -m "not slow and not browser"` is the fast
 tier (all the logic), and CI runs the whole suite.
+
+`--browser-rounds N` runs the browser tier (the tests marked `browser`) N times in one pytest run: round 1 where
+the tests are, rounds 2..N after every other test, each round the whole tier in its usual order, the ids carrying
+the round (`test_x[round-2]`). Its module fixtures are set up again in each round.
 """
 
 from __future__ import annotations
@@ -21,6 +25,46 @@ import pytest
 from workbench.protocol.features import FEATURE_COLUMNS
 from workbench.protocol.trial import TrialConfig
 from workbench.protocol.results import TrialResult
+
+#: The name of the parameter that `--browser-rounds` gives every browser test.
+BROWSER_ROUND = "browser_round"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--browser-rounds", type=int, default=1, metavar="N",
+                     help="run the browser tier (tests marked 'browser') N times: round 1 in place, rounds 2..N "
+                          "after all other tests, each the whole tier in order (default 1)")
+
+
+def _browser_rounds(config) -> int:
+    rounds = config.getoption("--browser-rounds")
+    if rounds < 1:
+        raise pytest.UsageError(f"--browser-rounds {rounds}: expected a whole number of rounds, 1 or more")
+    return rounds
+
+
+def pytest_configure(config):
+    _browser_rounds(config)  # a bad value stops the run before anything is collected
+
+
+def pytest_generate_tests(metafunc):
+    rounds = _browser_rounds(metafunc.config)
+    if rounds > 1 and metafunc.definition.get_closest_marker("browser") is not None:
+        metafunc.fixturenames.append(BROWSER_ROUND)
+        metafunc.parametrize(BROWSER_ROUND, range(1, rounds + 1), ids=[f"round-{r}" for r in range(1, rounds + 1)])
+
+
+@pytest.hookimpl(trylast=True)  # after pytest's own ordering (fixtures' scopes), which it then keeps per round
+def pytest_collection_modifyitems(config, items):
+    if _browser_rounds(config) == 1:
+        return
+    first, later = [], {}
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        r = callspec.params.get(BROWSER_ROUND, 1) if callspec is not None else 1
+        (first.append(item) if r == 1 else later.setdefault(r, []).append(item))
+    items[:] = first + [item for r in sorted(later) for item in later[r]]
+
 
 #: The objects of the synthetic datasets (`write_dataset`).
 OBJECTS = ("apple", "orange", "tennis_ball", "sponge")
