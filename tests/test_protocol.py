@@ -110,6 +110,26 @@ def test_failed_trial_is_never_a_valid_row():
     assert all(math.isnan(row[c]) for c in FEATURE_COLUMNS)
 
 
+def test_the_stable_grasp_models_hash_is_one_digest_in_the_manifest_and_in_every_report(tmp_path):
+    import hashlib
+
+    from workbench.learning.provenance import stable_grasp_digest
+    from workbench.protocol.stable_grasp import DEFAULT_MODEL, model_sha256
+    from workbench.protocol.trial import provenance
+
+    for model in (None, tmp_path / "gmm.json"):
+        if model is not None:
+            model.write_text('{"columns": []}\n')
+        cfg = TrialConfig(stable_grasp_model=None if model is None else str(model))
+        expected = hashlib.sha256(open(model or DEFAULT_MODEL, "rb").read()).hexdigest()
+        assert model_sha256(model) == expected
+        assert stable_grasp_digest(cfg)["sha256"] == expected  # the reports: all 64 hex digits
+        assert provenance(cfg)["stable_grasp_model_sha256"] == expected[:16]  # the manifests: the first 16
+    gone = TrialConfig(stable_grasp_model=str(tmp_path / "absent.json"))
+    assert model_sha256(tmp_path / "absent.json") is None and stable_grasp_digest(gone)["sha256"] is None
+    assert provenance(gone)["stable_grasp_model_sha256"] == "missing"
+
+
 def test_bad_arguments_raise_clear_errors():
     with pytest.raises(UnknownObjectError, match="unknown object 'tenis_ball'; known: apple"):
         run_trial("tenis_ball", "stabilized", 0)

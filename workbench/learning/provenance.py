@@ -23,8 +23,10 @@ from typing import Any
 
 from workbench import __version__
 from workbench.core.atomic import jsonable
+from workbench.core.digest import file_sha256  # noqa: F401 (public here as before: the catalog's files)
 from workbench.data.parts import config_dict
 from workbench.data.provenance import environment
+from workbench.protocol.stable_grasp import model_path, model_sha256
 
 __all__ = ["MANIFEST_FIELDS", "catalog_digest", "config_digest", "file_sha256", "format_provenance", "git_state",
            "report_provenance", "stable_grasp_digest"]
@@ -62,18 +64,6 @@ def git_state(root: str | Path | None = None) -> dict[str, Any] | None:
         return None
     dirty = bool(status.stdout.strip()) if status.returncode == 0 else None
     return {"commit": commit, "dirty": dirty}
-
-
-def file_sha256(path: str | Path) -> str | None:
-    """The sha256 of a file's bytes (64 hex digits), or None if it cannot be read."""
-    digest = hashlib.sha256()
-    try:
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                digest.update(block)
-    except OSError:
-        return None
-    return digest.hexdigest()
 
 
 def _sha256_json(value: Any) -> str:
@@ -143,12 +133,9 @@ def config_digest(config: Any, *, source: str) -> dict[str, Any]:
 
 def stable_grasp_digest(config: Any = None) -> dict[str, Any]:
     """The stable-grasp model a config uses: {"file": its name, "sha256": 64 hex digits or None if unreadable}."""
-    from workbench.protocol.stable_grasp import DEFAULT_MODEL
-
     model = getattr(config, "stable_grasp_model", None) if not isinstance(config, Mapping) else \
         config.get("stable_grasp_model")
-    path = Path(model) if model else Path(DEFAULT_MODEL)
-    return {"file": path.name, "sha256": file_sha256(path)}
+    return {"file": model_path(model or None).name, "sha256": model_sha256(model or None)}
 
 
 def report_provenance(*, config: Any = None, catalog: Any = None,

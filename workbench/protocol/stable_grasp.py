@@ -21,6 +21,7 @@ import numpy as np
 from workbench.core import libm
 from workbench.core import paths
 from workbench.core.atomic import write_text_atomic  # noqa: F401 (also imported from here by protocol, demonstrate)
+from workbench.core.digest import file_sha256
 from workbench.core.errors import ConfigError, WorkbenchError
 
 #: Column order of the joint (input, outputs) vectors the mixture is fitted on.
@@ -28,6 +29,25 @@ COLUMNS: tuple[str, ...] = ("d_m", "alpha_ref_rad", "thumb_opposition_rad", "thu
                             "middle_distal_rad")
 OUTPUT_MOTORS: tuple[str, ...] = ("thumb_opposition", "thumb_distal", "middle_distal")
 DEFAULT_MODEL = paths.STABLE_GRASP_MODEL
+
+
+def model_path(path: str | Path | None = None) -> Path:
+    """The stable-grasp model file a config names (None: the committed `DEFAULT_MODEL`)."""
+    return Path(path) if path is not None else Path(DEFAULT_MODEL)
+
+
+def model_sha256(path: str | Path | None = None) -> str | None:
+    """The stable-grasp model's hash: the sha256 of its file's bytes, the one digest every record of the model uses
+    (a collection manifest keeps its first 16 hex digits, `workbench.protocol.trial.provenance`; a report keeps all
+    64, `workbench.learning.provenance`).
+
+    Args:
+        path: the model file (None: `DEFAULT_MODEL`).
+
+    Returns:
+        64 lowercase hex digits, or None if the file cannot be read.
+    """
+    return file_sha256(model_path(path))
 
 
 @dataclass(frozen=True)
@@ -110,7 +130,7 @@ class StableGraspModel:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "StableGraspModel":
-        path = Path(path) if path is not None else DEFAULT_MODEL
+        path = model_path(path)
         try:
             data = json.loads(path.read_text())
         except FileNotFoundError:

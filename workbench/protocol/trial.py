@@ -39,7 +39,7 @@ from workbench.protocol.features import (
 from workbench.protocol.holding import LOST_FORCE_N, HoldCheck, TrialFailed
 from workbench.protocol.results import CONDITIONS, TrialResult
 from workbench.protocol.series import Tick, series_row
-from workbench.protocol.stable_grasp import OUTPUT_MOTORS, StableGraspModel
+from workbench.protocol.stable_grasp import OUTPUT_MOTORS, StableGraspModel, model_sha256
 from workbench.protocol.wrap import RATIO, WRAP_FINGERS, WRAP_PRESS_LEVER_M, WrapStop, wrap_press_rad
 from workbench.sim.env import PINCH_FINGERS, HandEnv, PhysicsDiverged
 from workbench.sim.hand import MOTORS
@@ -56,17 +56,13 @@ __all__ = [
 
 
 def provenance(config: TrialConfig) -> dict:
-    """What determines a trial's result beyond its config: the protocol version and the stable-grasp model."""
-    import hashlib
+    """What determines a trial's result beyond its config: the protocol version and the stable-grasp model.
 
-    from workbench.protocol.stable_grasp import DEFAULT_MODEL
-
-    path = DEFAULT_MODEL if config.stable_grasp_model is None else config.stable_grasp_model
-    try:
-        digest = hashlib.sha256(open(path, "rb").read()).hexdigest()[:16]
-    except OSError:
-        digest = "missing"
-    return {"protocol_version": PROTOCOL_VERSION, "stable_grasp_model_sha256": digest}
+    The model's entry is the first 16 hex digits of `model_sha256` (the form collection manifests have always
+    recorded, which a resume compares), or "missing" if its file cannot be read."""
+    digest = model_sha256(config.stable_grasp_model)
+    return {"protocol_version": PROTOCOL_VERSION,
+            "stable_grasp_model_sha256": digest[:16] if digest is not None else "missing"}
 
 
 class ScriptedProtocol:
