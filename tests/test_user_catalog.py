@@ -97,19 +97,7 @@ def test_the_web_app_offers_user_objects_and_gives_its_batches_the_settings(tmp_
     assert "(the defaults)" in settings_markdown(None)
 
 
-@pytest.mark.ray
-@pytest.mark.slow
-def test_ray_workers_use_the_user_catalog(tmp_path):
-    pytest.importorskip("ray")
-    folder = user_catalog(tmp_path / "cat")
-    common = dict(objects="my_plum", trials=2, conditions="benchmark", progress=False, catalog=folder)
-    local = collect(out=tmp_path / "local.parquet", workers=1, **common)
-    on_ray = collect(out=tmp_path / "ray.parquet", workers=2, backend="ray", **common)
-    assert set(on_ray["status"]) == {"ok"}
-    cols = [c for c in local.columns if c not in ("wall_time_s", "step_time_s")]
-    import pandas as pd
-
-    pd.testing.assert_frame_equal(local[cols], on_ray[cols])
+# The catalog on Ray's workers (a local instance and a two-node cluster): tests/test_scale_out.py.
 
 
 @pytest.mark.slow
