@@ -68,6 +68,75 @@ def test_reset_observe_step_give_the_robots_senses_with_ground_truth_apart():
         assert np.all(np.isfinite(frame.object_pose))
 
 
+def test_garbage_ground_truth_changes_no_observation(monkeypatch):
+    """What the env knows of the object and reports as ground truth never reaches what the robot senses.
+
+    The sensors feel the physical scene (PyBullet's bodies, contacts and the object's shape, as a real fingertip
+    feels a real object); what the env keeps beside it is its knowledge: the catalog entry (mass, friction,
+    stiffness, size, pinch width), the operator's draw and the pose, speed and solver forces it reports. Two envs
+    run the same episode; in one, every read of the sensors happens with all of that knowledge replaced by
+    garbage (restored for the physics steps, which legitimately use the object's model): every observation must
+    be the same, bit for bit."""
+    import dataclasses
+
+    from workbench.sim.world import World
+
+    def garbage_spec(spec):
+        fields = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)}
+        fields.update(mass_kg=1e3, friction=9.0, spinning_friction=1.0, rolling_friction=1.0, grasp_width_m=0.5,
+                      dims_m=tuple(0.5 for _ in spec.dims_m), contact_stiffness_n_per_m=1.0,
+                      contact_damping_n_s_per_m=1e6, softness="soft" if spec.softness != "soft" else "hard")
+        out = object.__new__(type(spec))
+        for name, value in fields.items():
+            object.__setattr__(out, name, value)
+        return out
+
+    far = (np.array([1e3, -1e3, 1e3]), (0.5, 0.5, 0.5, 0.5))
+    truth = {(World, "object_pose"): lambda self: far,
+             (World, "object_velocity"): lambda self: (np.full(3, 1e3), np.full(3, 1e3)),
+             (World, "contact_force_n"): lambda self, links: 1e9,
+             (HandEnv, "object_position_m"): lambda self: far[0],
+             (HandEnv, "recent_object_positions_m"): lambda self: [far[0]] * 20,
+             (HandEnv, "info"): lambda self: {"object_position_m": far[0], "contact_force_n": {}}}
+    original_observe = HandEnv.observe
+    reads = []
+
+    def observe_with_garbage(self, *args, **kwargs):
+        kept = {"spec": self.spec, "placement": self.placement, "world_spec": self.world.object_spec,
+                "recent": self._recent, "seen": {k: getattr(*k) for k in truth}}
+        self.spec = self.world.object_spec = garbage_spec(kept["spec"])
+        self.placement = dataclasses.replace(kept["placement"], dx_m=1.0, dy_m=-1.0, dz_m=1.0, roll_rad=3.0,
+                                             position_m=(1e3, 1e3, 1e3), orientation_xyzw=(0.5, 0.5, 0.5, 0.5))
+        self._recent = [far[0]] * 20
+        for (owner, name), fake in truth.items():
+            setattr(owner, name, fake)
+        try:
+            assert self.info()["object_position_m"][0] == 1e3 and self.world.object_pose()[0][0] == 1e3
+            reads.append(self.time_s)
+            return original_observe(self, *args, **kwargs)
+        finally:
+            for (owner, name), value in kept["seen"].items():
+                setattr(owner, name, value)
+            self.spec, self.placement, self.world.object_spec = kept["spec"], kept["placement"], kept["world_spec"]
+            self._recent = kept["recent"]
+
+    for key in ("tennis_ball", "sponge"):
+        with HandEnv() as env:
+            plain = _episode(env, key, seed=5, ticks=40)
+        monkeypatch.setattr(HandEnv, "observe", observe_with_garbage)
+        with HandEnv() as env:
+            fooled = _episode(env, key, seed=5, ticks=40)
+        monkeypatch.setattr(HandEnv, "observe", original_observe)
+        assert len(reads) == 41  # every observation of the episode was read with the garbage in place
+        reads.clear()
+        # the episode touches the object, so the observations carry the contact the garbage would have changed
+        assert max(o.force_n["thumb"] for o in plain) > 0.1 and max(o.force_n["middle"] for o in plain) > 0.1
+        _assert_same(plain, fooled)
+        assert all(x.object_position_rad == y.object_position_rad or (np.isnan(x.object_position_rad)
+                   and np.isnan(y.object_position_rad)) for x, y in zip(plain, fooled))
+        assert all(x.pinch_width_m == y.pinch_width_m for x, y in zip(plain, fooled))
+
+
 def test_same_seed_same_episode_in_a_fresh_and_in_a_reused_env():
     with HandEnv() as fresh:
         a = _episode(fresh, "sponge", 5)
