@@ -157,3 +157,78 @@ def test_relative_links_resolve():
         if "://" in target:
             continue
         assert (REPO / target).exists(), f"README links to {target}, which is not in the checkout"
+
+
+#: The README's headline table: its column headers as feature sets, its row labels as report entries.
+_HEADLINE_SETS = {"Theta_grasp_init": "theta_grasp_init", "Theta_grasp": "theta_grasp", "Theta_all": "theta_all",
+                  "tau": "tau", "All": "all"}
+_HEADLINE_ROWS = {"stabilized": ("stabilized",), "benchmark": ("benchmark",),
+                  "YCB only, stabilized": ("ycb_only", "stabilized"), "YCB only, benchmark": ("ycb_only", "benchmark"),
+                  "stabilized, paper": ("paper", "table_i", "stabilized"),
+                  "benchmark, paper": ("paper", "table_i", "benchmark"),
+                  "YCB only, paper": ("paper", "ycb_only", "stabilized")}
+
+
+def _headline_table(text: str) -> tuple[str, list[str], dict[str, list[str]]]:
+    """(the paragraph before the README's accuracy table, its feature-set columns, row label -> cells)."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| features |"))
+    header = [c.strip() for c in lines[start].strip("|").split("|")][1:]
+    rows = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        rows[cells[0]] = cells[1:]
+    before = "\n".join(lines[max(0, start - 6):start])
+    return before, header, rows
+
+
+def _cell(text: str) -> tuple[float, float | None] | None:
+    """'57.3 +- 4.3' -> (57.3, 4.3); '82.5' -> (82.5, None); '' -> None."""
+    m = re.fullmatch(r"(\d+\.\d)(?:\s*\+-\s*(\d+\.\d))?(?:\s*\(.*\))?", text)
+    if text == "":
+        return None
+    assert m, f"README table cell {text!r}: expected 'mean +- std' in percent to one decimal"
+    return float(m.group(1)), (float(m.group(2)) if m.group(2) else None)
+
+
+def test_the_readmes_accuracy_table_is_the_committed_results_it_names():
+    import json
+
+    before, header, rows = _headline_table(README.read_text(encoding="utf-8"))
+    sources = re.findall(r"\]\((docs/results/[^)]+)\)", before)
+    assert sources, "the paragraph before the README's accuracy table must link the docs/results file it comes from"
+    folder = (REPO / sources[0]).parent
+    assert set(header) <= set(_HEADLINE_SETS), header
+    replicate = folder / "replicate.json"
+    report = json.loads((replicate if replicate.exists() else folder / "report.json").read_text(encoding="utf-8"))
+    checked = 0
+    for label, cells in rows.items():
+        assert label in _HEADLINE_ROWS, f"README table row {label!r}: expected one of {sorted(_HEADLINE_ROWS)}"
+        path = _HEADLINE_ROWS[label]
+        for column, text in zip(header, cells):
+            value = _cell(text)
+            if value is None:
+                continue
+            name = _HEADLINE_SETS[column]
+            if path[0] == "paper":
+                entry = report["paper"][path[1]][path[2]][name]
+                expected = (100 * entry[0], 100 * entry[1])
+            elif replicate.exists():
+                entry = report["summary"][path[-1]][name] if path[0] != "ycb_only" else None
+                assert entry is not None, f"README row {label!r}: replicate.json has no YCB-only summary"
+                expected = (100 * entry["mean"], None)
+            else:
+                entry = report
+                for key in path:
+                    entry = entry[key]
+                entry = entry[name]
+                expected = (100 * entry["mean"], 100 * entry["std"])
+            # as the reports print them (`workbench.core.formatting.percent`: one decimal)
+            assert value[0] == float(f"{expected[0]:.1f}"), f"README {label} / {column}: {text}, results {expected[0]:.2f}"
+            if value[1] is not None and expected[1] is not None:
+                assert value[1] == float(f"{expected[1]:.1f}"), (f"README {label} / {column}: {text}, results std "
+                                                                 f"{expected[1]:.2f}")
+            checked += 1
+    assert checked >= 10, checked
