@@ -349,7 +349,7 @@ def test_cli_table(capsys):
 @pytest.mark.slow
 def test_regenerating_reproduces_the_committed_files(tmp_path: Path):
     result = subprocess.run([sys.executable, str(paths.OBJECTS_DIR / "generate.py"), "--out", str(tmp_path)],
-                            capture_output=True, text=True, timeout=120)
+                            capture_output=True, text=True, timeout=900)  # a safety net: the hull cuts take CPU seconds
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "catalog.json").read_bytes() == paths.CATALOG.read_bytes()
     generated = sorted(f.relative_to(tmp_path) for f in tmp_path.rglob("*") if f.is_file())

@@ -18,7 +18,8 @@ geometric input changes (the digest is a SHA-256 of both):
   little for the inertia (the mass is the catalog's), and fills its concavities.
 - **collision**: of a closed mesh, a convex decomposition by CoACD (Wei et al., SIGGRAPH 2022; `coacd` on
   PyPI, MIT licence), each part shrunk by Bullet's 1 mm convex margin so that the contact surface has the
-  mesh's true size (as the built-in ellipsoids are, objects_ycb/README.md).
+  mesh's true size (as the built-in ellipsoids are, objects_ycb/README.md), then cut to the hull budget of the
+  built-in set (`workbench.objects.hulls`: the fewest of its vertices within 0.2 mm of the part).
 - **contact**: from the softness class. Stiffness: 2e5 N/m for hard objects (the built-in rule), else the
   median of the built-in objects of that class (compliant 5500 N/m, soft 575 N/m); damping, spinning and
   rolling friction by the built-in formulas (`workbench.objects.contact`; objects_ycb/README.md, "Softness
@@ -45,6 +46,7 @@ import numpy as np
 from workbench.core.atomic import write_text_atomic
 from workbench.core.errors import CatalogError
 from workbench.objects import urdf
+from workbench.objects.hulls import HULL_TOLERANCE_M, reduce_hull
 from workbench.objects.contact import (  # re-exported: the contact model was defined here
     DAMPING_RATIO,
     FINGERTIP_RADIUS_M,
@@ -59,7 +61,7 @@ from workbench.objects.sdf import BULLET_MESH_MARGIN_M
 from workbench.objects.spec import FRICTION_RANGE, SOFTNESS, SOURCES, ObjectSpec, _is_number, _KEY_PATTERN
 
 #: Version of what this module generates; bumping it rebuilds every cached mesh object.
-BUILD_VERSION = 1
+BUILD_VERSION = 2  # 2: every convex part cut to the hull budget
 #: Folder, beside a user catalog.json, of the generated files.
 GENERATED_DIR = "generated"
 #: The pinch widths the hand takes (m): the thumb-middle aperture the built-in objects are chosen for
@@ -98,6 +100,7 @@ class MeshGeometry:
         inertia_from: "mesh" (a closed surface) or "convex hull" (the fallback).
         axes_from: "principal axes", "oriented bounding box" or "given pinch axis".
         n_parts: convex parts of the collision decomposition.
+        hull_vertices: vertices each part kept under the hull budget (`workbench.objects.hulls`).
         decomposition_s: wall time of the decomposition when it was built (s).
         mesh_sha256: digest of the mesh file.
     """
@@ -111,6 +114,7 @@ class MeshGeometry:
     n_parts: int
     decomposition_s: float
     mesh_sha256: str
+    hull_vertices: tuple[int, ...] = ()
 
 
 # --------------------------------------------------------------------------------------------- geometry
@@ -258,8 +262,6 @@ def build_geometry(mesh_path: Path, scale: float, pinch_axis, out_dir: Path, *, 
     Raises:
         CatalogError: unreadable mesh, zero volume, no pinchable axis or too large for the hand.
     """
-    from scipy.spatial import ConvexHull
-
     def fail(problem: str) -> CatalogError:
         return CatalogError(catalog or mesh_path, key, "mesh", problem)
 
@@ -294,33 +296,22 @@ def build_geometry(mesh_path: Path, scale: float, pinch_axis, out_dir: Path, *, 
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "visual.obj").write_text(_obj_text(surface.vertices, surface.faces,
                                                   f"{key}: {mesh_path.name} x {scale:g}, object frame (m)"))
+    kept = []
     for n, part in enumerate(parts):
         shrunk, _ = _shrink(part, BULLET_MESH_MARGIN_M)
-        hull = ConvexHull(shrunk)
+        reduced = reduce_hull(shrunk)  # the hull budget of every collision part (workbench.objects.hulls)
+        kept.append(len(reduced.vertices))
         (out_dir / f"collision_{n:02d}.obj").write_text(
-            _obj_text(shrunk[hull.vertices], _reindex(hull), f"{key}: convex part {n} (CoACD), shrunk 1 mm"))
+            _obj_text(reduced.vertices, reduced.faces,
+                      f"{key}: convex part {n} (CoACD), shrunk 1 mm, cut to {1000 * HULL_TOLERANCE_M:g} mm"))
     geometry = MeshGeometry(
         dims_m=tuple(float(d) for d in dims), volume_m3=volume, com_m=tuple(float(c) for c in com),
         inertia_per_kg_m2=tuple(tuple(float(x) for x in row) for row in inertia), inertia_from=inertia_from,
-        axes_from=axes_from, n_parts=len(parts), decomposition_s=decomposition_s,
+        axes_from=axes_from, n_parts=len(parts), hull_vertices=tuple(kept), decomposition_s=decomposition_s,
         mesh_sha256=hashlib.sha256(raw).hexdigest(),
     )
     (out_dir / "geometry.json").write_text(json.dumps(geometry.__dict__, indent=1))
     return geometry
-
-
-def _reindex(hull) -> np.ndarray:
-    """The hull's triangles indexed into `hull.vertices` order, outward-facing."""
-    index = {int(v): i for i, v in enumerate(hull.vertices)}
-    faces = []
-    centre = hull.points[hull.vertices].mean(axis=0)
-    for simplex in hull.simplices:
-        a, b, c = (hull.points[i] for i in simplex)
-        tri = [index[int(i)] for i in simplex]
-        if np.cross(b - a, c - a) @ (a - centre) < 0:
-            tri = [tri[0], tri[2], tri[1]]
-        faces.append(tri)
-    return np.asarray(faces)
 
 
 def cached_geometry(mesh_path: Path, scale: float, pinch_axis, catalog_dir: Path, *, key: str,
@@ -472,7 +463,9 @@ def describe(spec: Any, geometry: MeshGeometry) -> str:
         + (" (FALLBACK: the mesh is not a closed surface, so its convex hull stands in for the solid)"
            if geometry.inertia_from == "convex hull" else ""),
         (f"  collision: {geometry.n_parts} convex part(s) by CoACD in {geometry.decomposition_s:.2f} s"
-         if geometry.inertia_from == "mesh" else "  collision: the convex hull (1 part; no decomposition)"),
+         if geometry.inertia_from == "mesh" else "  collision: the convex hull (1 part; no decomposition)")
+        + (f", {'+'.join(map(str, geometry.hull_vertices))} vertices kept within "
+           f"{1000 * HULL_TOLERANCE_M:g} mm" if geometry.hull_vertices else ""),
         f"  contact ({spec.softness}): stiffness {spec.contact_stiffness_n_per_m:g} N/m, damping "
         f"{spec.contact_damping_n_s_per_m:g} N s/m, friction {spec.friction:g}, spinning "
         f"{spec.spinning_friction:g} m, rolling {spec.rolling_friction:g} m",

@@ -21,6 +21,8 @@ import trimesh
 
 from workbench.objects import urdf
 from workbench.objects.contact import RIGID_STIFFNESS_N_PER_M
+from workbench.objects.hulls import PartBudget, ReducedHull, reduce_hull, visual_error_m
+from workbench.objects.sdf import BULLET_MESH_MARGIN_M
 from workbench.objects.contact import contact_parameters as _contact_from_stiffness
 from workbench.objects.spec import CATALOG_FORMAT
 from workbench.objects.ycb import shapes as ycb_shapes
@@ -177,8 +179,27 @@ def _check_source(src: Source) -> None:
                              f"expected {src.dims_mm} centred at the origin")
 
 
-def generate(out_dir: Path) -> list[Path]:
-    """Write catalog.json, meshes/ and urdf/ under `out_dir`; return the files written."""
+def _budget(src: Source, generated: dict[str, trimesh.Trimesh], kept: dict[str, ReducedHull], *,
+            all_meshes: bool) -> PartBudget:
+    """One object's row of the hull table: its parts' vertices before and after the cut, and (where every
+    collision element is a part) how far the visual mesh lies outside the contact surface of each."""
+    visual = np.asarray(visual_mesh(src).vertices, dtype=float)
+    before = [(np.asarray(m.vertices, dtype=float), np.asarray(m.faces)) for m in generated.values()]
+    after = [(k.vertices, k.faces) for k in kept.values()]
+    return PartBudget(
+        key=src.key, vertices_in=tuple(k.n_input for k in kept.values()),
+        vertices_kept=tuple(len(k.vertices) for k in kept.values()), error_m=max(k.error_m for k in kept.values()),
+        visual_error_before_m=visual_error_m(visual, before, BULLET_MESH_MARGIN_M) if all_meshes else None,
+        visual_error_after_m=visual_error_m(visual, after, BULLET_MESH_MARGIN_M) if all_meshes else None)
+
+
+def generate(out_dir: Path, *, budgets: list[PartBudget] | None = None, visual_errors: bool = False) -> list[Path]:
+    """Write catalog.json, meshes/ and urdf/ under `out_dir`; return the files written.
+
+    Every convex collision part is cut to the hull budget (`workbench.objects.hulls`); with `budgets` a list,
+    what each object's parts kept is appended to it (with `visual_errors`, also the visual mesh's distance
+    outside the contact surface before and after the cut: a minute more).
+    """
     (out_dir / "meshes").mkdir(parents=True, exist_ok=True)
     (out_dir / "urdf").mkdir(parents=True, exist_ok=True)
     keys = [s.key for s in SOURCES]
@@ -198,10 +219,14 @@ def generate(out_dir: Path) -> list[Path]:
         _check_source(src)
         contact = contact_parameters(src)
         props = mass_properties(src)
-        collisions, col_meshes = collision_elements(src)
+        collisions, generated = collision_elements(src)
+        col_meshes = {fname: reduce_hull(np.asarray(mesh.vertices, dtype=float)) for fname, mesh in generated.items()}
         write(f"meshes/{src.key}.obj", obj_text(visual_mesh(src), f"{src.name}: visual mesh"))
-        for fname, mesh in col_meshes.items():
-            write(f"meshes/{fname}", obj_text(mesh, f"{src.name}: convex collision hull"))
+        for fname, part in col_meshes.items():
+            write(f"meshes/{fname}", obj_text(trimesh.Trimesh(part.vertices, part.faces, process=False),
+                                              f"{src.name}: convex collision hull"))
+        if budgets is not None and col_meshes:
+            budgets.append(_budget(src, generated, col_meshes, all_meshes=visual_errors and len(collisions) == len(generated)))
         if src.shape == "mesh" and not visual_mesh(src).is_watertight:
             raise ValueError(f"{src.key}: the generated mesh is not watertight")
         write(f"urdf/{src.key}.urdf", urdf_text(src, props, contact, collisions))
