@@ -13,8 +13,13 @@ width its tables need, with four tabs:
   the first in the scene, their taxel maps, forces and joint angles overlaid on one time axis, and the
   differences of their features.
 - **Feature space**: the chosen feature set of the dataset in 2-D (`workbench.learning.feature_space`: PCA, or
-  t-SNE), drawn in the scene beside the hand, one colour per object; a click on a point selects its trial, the
-  selected trial is ringed, and "Open" opens it.
+  t-SNE), drawn in the scene away from the hand, one colour per object, the wide view minimized to show it. The
+  trials in view are ringed and named there (the one last opened, and a comparison's A and B); a click on a point
+  opens its trial (the nearest point of the click, within `PICK_RADIUS_M`).
+
+viser shows its notifications at the scene's top left, where the wide view's tab bar is; `NOTICES_AT_BOTTOM_JS`
+moves them to the bottom left, under the wide view (its persistent "Software WebGL rendering detected" notice, on
+a machine without a GPU, would otherwise hide the tabs until closed).
 
 The logic is `workbench.web.inspect`'s (no viser there); this mixin only draws.
 """
@@ -45,13 +50,34 @@ COMPARE_OFFSET_M = (0.0, 0.22, 0.0)
 #: so that the camera looking at it sees nothing else.
 SPACE_CENTRE_M = np.array([0.0, 1.5, 0.0])
 SPACE_SIDE_M = 0.5
+#: A click on the feature space opens the trial of the nearest point if it is this close to the click (m, in the
+#: plot's plane; the points' spacing is at least a point's size, 0.012 m, where they do not overlap).
+PICK_RADIUS_M = 0.05
+#: The feature space's legend: columns, and the height of a row (m).
+LEGEND_COLUMNS, LEGEND_ROW_M = 3, 0.035
+#: The camera looks at the plot's centre plus this (m): the plot sits in the upper part of the view, clear of the
+#: notifications at the bottom left.
+SPACE_LOOK_OFFSET_M = np.array([0.0, -0.14, 0.0])
 #: One colour per object of the feature-space view (tab20's first ten, then its light shades).
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
            (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (174, 199, 232), (255, 187, 120),
            (152, 223, 138), (255, 152, 150), (197, 176, 213), (196, 156, 148), (247, 182, 210), (199, 199, 199),
            (219, 219, 141), (158, 218, 229))
-#: The wide panel's size (CSS pixels): readable at 1280 x 800.
-WIDE_WIDTH_PX, WIDE_HEIGHT_PX = 860, 640
+#: The wide panel's size (CSS pixels): readable at 1280 x 800, and its bottom clear of a notification of up to
+#: 180 px at the bottom left (`NOTICES_AT_BOTTOM_JS`; viser's WebGL notice is 171 px high there).
+WIDE_WIDTH_PX, WIDE_HEIGHT_PX = 860, 600
+#: viser (client/src/App.tsx, NotificationsPanel) pins its notifications at the top left of the scene, where the
+#: wide view's tabs are, and offers no setting; its "Software WebGL rendering detected" notice never closes by
+#: itself. A style sheet moves them to the bottom left (Mantine's `mantine-Notifications-root` static class; the
+#: inline `top` is overridden with !important). Idempotent: a tab built again adds no second sheet.
+NOTICES_AT_BOTTOM_JS = """
+if (!document.getElementById("workbench-notices")) {
+  const style = document.createElement("style");
+  style.id = "workbench-notices";
+  style.textContent = ".mantine-Notifications-root { top: auto !important; bottom: 1em !important; }";
+  document.head.appendChild(style);
+}
+"""
 #: The localStorage entry the page's `?trial=` is moved to (as the access token is, `workbench.web.gate`).
 TRIAL_KEY = "workbench-trial"
 ADOPT_URL_TRIAL_JS = """
@@ -96,6 +122,7 @@ class InspectPanel:
         self._compare: dict[str, Any] = {}
         self._space: Any = None
         self._space_nodes: list[Any] = []
+        self._space_rings: list[Any] = []
         self._cell_rows: list[Any] = []
         self._cell_trials: dict[str, inspect.Prediction] = {}
         self.wide = gui.add_panel()
@@ -148,11 +175,13 @@ class InspectPanel:
                                                  hint="PCA of the standardized features; t-SNE (seeded) as an option")
             self.space_button = gui.add_button("Draw the feature space", icon=viser.Icon.CHART_DOTS, color="green")
             self.space_md = gui.add_markdown("")
+            self.space_marks_md = gui.add_markdown("")
             self.space_selected = gui.add_markdown("")
-            self.space_open = gui.add_button("Open the selected trial", icon=viser.Icon.PLAYER_PLAY, disabled=True)
+        run_javascript(self.client, NOTICES_AT_BOTTOM_JS)
         self.wide.float(x=8, y=8, width=WIDE_WIDTH_PX, height=WIDE_HEIGHT_PX)
         self.wide.minimize()
-        self._space_pick: str | None = None
+        # the trials the feature space rings: "opened" (the last one this tab opened), "A" and "B" (a comparison)
+        self._space_marks: dict[str, Any] = {}  # role -> TrialId
 
         self.cell_condition.on_update(lambda e: self._show_inspect_results())
         self.cell_set.on_update(lambda e: self._show_inspect_results())
@@ -163,8 +192,6 @@ class InspectPanel:
         self.compare_slider.on_update(lambda e: e.client is not None and self._compare_at(
             float(self.compare_slider.value)))
         self.space_button.on_click(lambda e: self.draw_feature_space())
-        self.space_open.on_click(lambda e: self._space_pick and self.open_trial(self._space_pick,
-                                                                                 where=self.space_selected))
         threading.Thread(target=self._open_from_address, name="trial-address", daemon=True).start()
 
     def _compare_plot(self, gui: viser.GuiApi, key: str) -> Any:
@@ -271,8 +298,11 @@ class InspectPanel:
                                      root=config.root, within=config.allowed_dirs(),
                                      also=tuple(p for p in (config.dataset, self.app.last_dataset) if p is not None))
 
-    def open_trial(self, text: str, *, where: viser.GuiMarkdownHandle | None = None) -> Any:
-        """Re-simulate a dataset's trial through the trial worker; returns its request (None: refused)."""
+    def open_trial(self, text: str, *, where: viser.GuiMarkdownHandle | None = None, mark: bool = True) -> Any:
+        """Re-simulate a dataset's trial through the trial worker; returns its request (None: refused).
+
+        `mark`: ring it in the feature space as the trial opened (a comparison marks its two as A and B).
+        """
         where = where or self.open_md
         try:
             tid, _, row = self._resolve(text)
@@ -285,6 +315,9 @@ class InspectPanel:
             return None
         self._reopened[request.request_id] = (tid, row, where)
         self.open_text.value = f"{tid.dataset}:{tid.key}"
+        if mark:
+            self._space_marks["opened"] = tid
+            self._show_space_marks()
         wait = f" ({ahead} ahead of it)" if ahead else ""
         where.content = f"Opening **{tid.key}** of `{tid.dataset.name}` as trial #{request.request_id}{wait} …"
         if where is not self.open_md:
@@ -335,7 +368,7 @@ class InspectPanel:
             handle.content = text
         print(f"workbench serve: tab {self.id} reopened {tid.key} of {tid.dataset}: "
               f"matches_dataset={s.get('matches_dataset')}", flush=True)
-        self._maybe_show_compare()
+        self._maybe_show_compare(rec.request.request_id)
 
     # -- compare ---------------------------------------------------------------------------------------------
     def compare(self, text_a: str, text_b: str) -> bool:
@@ -347,19 +380,24 @@ class InspectPanel:
             return False
         requests = []
         for text in (text_a, text_b):
-            request = self.open_trial(text, where=self.compare_md)
+            request = self.open_trial(text, where=self.compare_md, mark=False)
             if request is None:
                 return False
             requests.append(request.request_id)
         self._compare = {"requests": requests, "rows": [r for _, _, r in resolved],
                          "keys": [tid.key for tid, _, _ in resolved]}
+        for role, (tid, _, _) in zip("AB", resolved):
+            self._space_marks[role] = tid
+        self._show_space_marks()
         self.compare_md.content = (f"Simulating A = **{resolved[0][0].key}** and B = **{resolved[1][0].key}** "
                                    "(one after the other, in the scene) …")
         return True
 
-    def _maybe_show_compare(self) -> None:
+    def _maybe_show_compare(self, ended: int) -> None:
+        """Show the comparison once both its trials have ended (`ended`: the request that just did; another
+        trial opened after a comparison does not show it again)."""
         wanted = self._compare.get("requests")
-        if not wanted:
+        if not wanted or ended not in wanted or "recs" in self._compare:
             return
         finished = {r.request.request_id: r for r in self.app.stage.finished}
         if not all(w in finished for w in wanted):
@@ -425,9 +463,9 @@ class InspectPanel:
         except WorkbenchError as exc:
             self.refuse(self.space_md, exc)
             return False
-        for node in self._space_nodes:
+        for node in self._space_nodes + self._space_rings:
             node.remove()
-        self._space_nodes = []
+        self._space_nodes, self._space_rings = [], []
         scene = self.client.scene
         lo, hi = space.xy.min(axis=0), space.xy.max(axis=0)
         span = float(max((hi - lo).max(), 1e-9))
@@ -439,6 +477,17 @@ class InspectPanel:
                                                 height=SPACE_SIDE_M * 1.1, cell_size=SPACE_SIDE_M / 10,
                                                 position=tuple(SPACE_CENTRE_M - [0, 0, 0.002]),
                                                 shadow_opacity=0.0))
+        axes = ("PC1, PC2" if space.method == "pca" else "t-SNE 1, 2")
+        explained = (f" ({100 * space.explained[0]:.0f} % and {100 * space.explained[1]:.0f} % of the variance)"
+                     if space.explained is not None else "")
+        # the title and the legend above the plot (the notifications take the bottom left), the legend in
+        # LEGEND_COLUMNS columns: the wide view is minimized while the plot is looked at
+        rows = -(-len(objects) // LEGEND_COLUMNS)
+        corner = SPACE_CENTRE_M + [-SPACE_SIDE_M * 0.55, SPACE_SIDE_M * 0.55 + 0.03, 0.0]
+        self._space_nodes.append(scene.add_label("/feature_space/title", f"{self.space_condition.value}, "
+                                                 f"{space.feature_set}: {axes}{explained}",
+                                                 position=tuple(corner + [0.0, LEGEND_ROW_M * rows, 0.0]),
+                                                 anchor="bottom-left"))
         for k, obj in enumerate(objects):
             mask = np.array(space.objects) == obj
             color = PALETTE[k % len(PALETTE)]
@@ -447,6 +496,13 @@ class InspectPanel:
                                           point_size=0.012, point_shape="circle", precision="float32")
             self._space_nodes.append(cloud)
             legend.append(f"<span style='color:rgb{color}'>●</span> {obj} ({int(mask.sum())})")
+            row, column = divmod(k, LEGEND_COLUMNS)
+            at = corner + [0.01 + column * SPACE_SIDE_M * 1.1 / LEGEND_COLUMNS, LEGEND_ROW_M * (rows - 1 - row), 0.0]
+            self._space_nodes.append(scene.add_icosphere(f"/feature_space/legend/{obj}/dot", radius=0.008,
+                                                         color=color, position=tuple(at)))
+            self._space_nodes.append(scene.add_label(f"/feature_space/legend/{obj}/label",
+                                                     f"{obj} ({int(mask.sum())})", position=tuple(at + [0.02, 0, 0]),
+                                                     anchor="center-left"))
         # viser's point clouds take no clicks: a faint square under the plot does, and the click's ray picks the
         # nearest point on the plot's plane
         half = SPACE_SIDE_M * 0.55
@@ -457,25 +513,58 @@ class InspectPanel:
             side="double", position=tuple(SPACE_CENTRE_M - [0, 0, 0.001]))
         pad.on_click(lambda e: self._space_clicked(e.ray_origin, e.ray_direction))
         self._space_nodes.append(pad)
-        self._space_ring = scene.add_icosphere("/feature_space/selected", radius=0.014, color=(0, 0, 0),
-                                               opacity=0.35, visible=False)
-        self._space_nodes.append(self._space_ring)
-        axes = ("PC1, PC2" if space.method == "pca" else "t-SNE 1, 2")
-        explained = (f" ({100 * space.explained[0]:.0f} % and {100 * space.explained[1]:.0f} % of the variance)"
-                     if space.explained is not None else "")
         self.space_md.content = (f"**{len(space.trial_ids)} ok trials drawn**, {self.space_condition.value}, "
-                                 f"{space.feature_set}, {axes}{explained}. Click a point in the scene to select its "
-                                 "trial.\n\n" + " · ".join(legend))
+                                 f"{space.feature_set}, {axes}{explained}, in the scene (this view is minimized to "
+                                 "show it; its bar expands it again). Click a point to open its trial; the trial "
+                                 "plays at the hand (the Trial tab's camera buttons look at it).\n\n"
+                                 + " · ".join(legend))
+        self._show_space_marks()
         camera = self.client.camera
         with self.client.atomic():
             camera.up_direction = (0.0, 1.0, 0.0)
-            camera.position = tuple(SPACE_CENTRE_M + [0.0, 0.0, 0.9])
-            camera.look_at = tuple(SPACE_CENTRE_M)
+            camera.position = tuple(SPACE_CENTRE_M + SPACE_LOOK_OFFSET_M + [0.0, 0.0, 0.9])
+            camera.look_at = tuple(SPACE_CENTRE_M + SPACE_LOOK_OFFSET_M)
+        self.wide.minimize()  # it covers the scene: the plot is to be seen and clicked
         print(f"workbench serve: tab {self.id} drew the feature space: {len(space.trial_ids)} points, "
               f"{len(objects)} objects ({space.method}, {space.feature_set})", flush=True)
         return True
 
+    def _in_space(self, tid: Any) -> bool:
+        """Is this trial one of the drawn feature space's points (its dataset, its condition, ok)?"""
+        if self._space is None or self._inspect_path is None:
+            return False
+        return (Path(tid.dataset).resolve() == self._inspect_path.resolve()
+                and tid.key in self._space[0].trial_ids)
+
+    def _show_space_marks(self) -> None:
+        """Ring and name the marked trials in the feature space (drawn again whenever a mark changes)."""
+        if self._space is None:
+            return
+        space, points = self._space
+        for node in self._space_rings:
+            node.remove()
+        self._space_rings = []
+        roles: dict[str, list[str]] = {}
+        for role in ("A", "B", "opened"):
+            tid = self._space_marks.get(role)
+            if tid is not None and self._in_space(tid):
+                roles.setdefault(tid.key, []).append(role)
+        scene = self.client.scene
+        for n, (key, names) in enumerate(roles.items()):
+            at = points[space.trial_ids.index(key)]
+            role = ", ".join(names)
+            self._space_rings.append(scene.add_icosphere(f"/feature_space/marks/{n}/ring", radius=0.016,
+                                                         color=(0, 0, 0), opacity=0.35, position=tuple(at)))
+            self._space_rings.append(scene.add_label(f"/feature_space/marks/{n}/label", f"{role}: {key}",
+                                                     position=tuple(at + [0.0, 0.022, 0.0]),
+                                                     anchor="bottom-center"))
+        self.space_marks_md.content = ("Ringed in the scene: " + "; ".join(
+            f"{', '.join(names)} **{key}**" for key, names in roles.items())) if roles else ""
+        print(f"workbench serve: tab {self.id} rings in the feature space: "
+              + ("; ".join(f"{', '.join(names)} {key}" for key, names in roles.items()) or "none"), flush=True)
+
     def _space_clicked(self, origin: tuple[float, float, float], direction: tuple[float, float, float]) -> None:
+        """A click on the feature space's pad: open the trial of the point nearest the click, if one is near."""
         if self._space is None:
             return
         space, points = self._space
@@ -483,16 +572,20 @@ class InspectPanel:
         if abs(d[2]) < 1e-9:
             return
         hit = o + d * (SPACE_CENTRE_M[2] - o[2]) / d[2]  # the ray meets the plot's plane
-        self.select_space_point(space.trial_ids[int(np.argmin(np.linalg.norm(points[:, :2] - hit[:2], axis=1)))])
-
-    def select_space_point(self, key: str) -> None:
-        """Select (ring) a trial of the feature space; "Open" then opens it."""
-        if self._space is None:
+        distance = np.linalg.norm(points[:, :2] - hit[:2], axis=1)
+        i = int(np.argmin(distance))
+        if distance[i] > PICK_RADIUS_M:
+            self.space_selected.content = (f"No point within {100 * PICK_RADIUS_M:.0f} cm of the click (the nearest, "
+                                           f"{space.trial_ids[i]}, is {100 * distance[i]:.1f} cm away).")
             return
-        space, points = self._space
-        i = space.trial_ids.index(key)
-        self._space_ring.position = tuple(points[i])
-        self._space_ring.visible = True
-        self._space_pick = key
-        self.space_open.disabled = False
-        self.space_selected.content = f"Selected **{key}** ({space.objects[i]})."
+        print(f"workbench serve: tab {self.id} clicked the feature space's point of {space.trial_ids[i]}", flush=True)
+        self.open_space_point(space.trial_ids[i])
+
+    def open_space_point(self, key: str) -> Any:
+        """Open the trial of a feature-space point (its key "object/condition/trial"); it is ringed as opened."""
+        if self._space is None or self._inspect_path is None:
+            return None
+        space, _ = self._space
+        obj = space.objects[space.trial_ids.index(key)]
+        self.space_selected.content = f"Clicked **{key}** ({obj})."
+        return self.open_trial(f"{self._inspect_path}:{key}", where=self.space_selected)
