@@ -5,16 +5,26 @@ import dataclasses
 import json
 import zlib
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from conftest import PLACEMENT
 from workbench.learning.ablate import (
+    COVER_SPREADS_M,
+    DEFAULT_GROUPS,
     ENCODER_NOISE_PATH,
+    GROUPS,
     LAYER_VARIANTS,
+    SINGLE_CHANGES,
     AblationSettings,
     ablate,
+    cover_spread_changes,
+    force_estimate_error,
     has_setting,
+    parse_variants,
+    planned_collections,
     with_setting,
 )
 from workbench.learning.ablation_report import format_ablation, write_ablation_plots
@@ -151,3 +161,111 @@ def test_ablate_scores_each_variant_on_its_own_collection_of_the_same_placements
     again = ablate(settings, out=tmp_path, progress=False, trial_fn=neutral_trial)
     assert CALLS == [] and again["layers"] == data["layers"]
     assert {name: again["layers"][name]["accuracy"]["all"]["mean"] for name in LAYER_VARIANTS} == accuracies
+
+
+# ------------------------------------------------------------------------------ the single-change experiments
+
+
+def _leaves(config, prefix=""):
+    """Every leaf setting of a config dataclass, by dotted path."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        path = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            out.update(_leaves(value, path + "."))
+        else:
+            out[path] = value
+    return out
+
+
+def test_each_single_change_differs_from_the_base_in_the_one_setting_it_names():
+    base = TrialConfig()
+    before = _leaves(base)
+    changes = [*SINGLE_CHANGES.values(), *cover_spread_changes()]
+    assert {c.name for c in changes} >= {"encoders_ideal", "taxels_ideal", "uninformed_operator", "move_at_contact",
+                                         "cover_spread_1mm", "cover_spread_1.5mm", "cover_spread_3.5mm"}
+    for change in changes:
+        after = _leaves(change.config(base))
+        changed = {k for k in before if before[k] != after[k]}
+        assert all(k == change.path or k.startswith(change.path + ".") for k in changed), (change.name, changed)
+        if change.name != "cover_spread_2.5mm":  # the default spread: the full protocol itself
+            assert changed, change.name
+    # the leaf changes are exactly one setting; the two sensor ones exactly that sensor's imperfections
+    assert {k for k in before if before[k] != _leaves(SINGLE_CHANGES["encoders_ideal"].config(base))[k]} == {
+        "world.hand.encoder.noise_deg", "world.hand.encoder.levels"}
+    assert {k for k in before if before[k] != _leaves(SINGLE_CHANGES["taxels_ideal"].config(base))[k]} == {
+        f"world.tactile.{n}" for n in ("noise_counts", "baseline_offset_counts", "drift_counts_per_s",
+                                       "gain_spread", "touch_threshold_counts")}
+    assert [c.config(base).world.tactile.cover_spread_m for c in cover_spread_changes()] == list(COVER_SPREADS_M)
+    # taken from the base given, not from the defaults
+    noisy = with_setting(base, "world.hand.encoder.noise_deg", 1.0)
+    assert SINGLE_CHANGES["taxels_ideal"].config(noisy).world.hand.encoder.noise_deg == 1.0
+
+
+def test_variants_are_parsed_and_an_unknown_name_is_refused_by_name(capsys):
+    from workbench.commands.cli import main
+
+    assert parse_variants(None) == DEFAULT_GROUPS == AblationSettings().variants
+    assert parse_variants("cover_spread, move_at_contact,cover_spread") == ("cover_spread", "move_at_contact")
+    with pytest.raises(ConfigError, match=r"unknown 'encoders_exact'; expected a comma-separated list of layers, "
+                                          r"noise, .*uninformed_operator, move_at_contact"):
+        parse_variants("layers,encoders_exact")
+    with pytest.raises(ConfigError, match="unknown 'nope'"):
+        AblationSettings(variants=("layers", "nope"))
+    assert main(["ablate", "--variants", "taxels_ideal,tau_fix", "--out", "never-written"]) == 2
+    assert "unknown 'tau_fix'" in capsys.readouterr().err
+    assert not (Path.cwd() / "never-written").exists()
+    # the plan: each distinct collection once, `full` shared, the default spread being `full` itself
+    plan = [name for name, _, _ in planned_collections(AblationSettings(variants=GROUPS[4:]), TrialConfig())]
+    assert plan == ["full", "encoders_ideal", "taxels_ideal", "cover_spread_1mm", "cover_spread_1.5mm",
+                    "cover_spread_3.5mm", "uninformed_operator", "move_at_contact"]
+
+
+def test_the_force_estimate_error_over_the_pad_follows_the_cover_spread():
+    from workbench.sim.taxels import TactileConfig
+
+    errors = {v: force_estimate_error(dataclasses.replace(TactileConfig(), cover_spread_m=v)) for v in (0.001, 0.0025)}
+    # the model's 2.5 mm: tests/test_tactile.py's 15 % bound over the same grid; the half-space 1 mm: far worse
+    assert errors[0.0025]["n_points"] == 100 and errors[0.0025]["max_abs_error"] < 0.15
+    assert errors[0.001]["max_abs_error"] > 2 * errors[0.0025]["max_abs_error"]
+    assert errors[0.001]["ratio_min"] < errors[0.0025]["ratio_min"] <= 1.0 <= errors[0.0025]["ratio_max"]
+
+
+def _committed_fingerprint(key):
+    return json.loads((Path(__file__).parent / "data" / "same_results.json").read_text())[key]
+
+
+def test_the_new_switches_at_their_defaults_leave_a_trial_bit_identical():
+    """The committed fingerprint of tennis ball / stabilized / seed 1 was written before the switches existed."""
+    from fingerprint import trial_fingerprint
+    from workbench.protocol.trial import run_trial
+
+    config = with_setting(with_setting(TrialConfig(), "operator.informed", True),
+                          "protocol.reference_move_start", "release")
+    assert trial_fingerprint(run_trial("tennis_ball", "stabilized", 1, config=config)) == \
+        _committed_fingerprint("tennis_ball/stabilized/1")
+
+
+@pytest.mark.slow
+def test_the_new_switches_change_what_they_name():
+    from fingerprint import trial_fingerprint
+    from workbench.protocol.trial import run_trial
+    from workbench.sim.env import HandEnv
+    from workbench.sim.presentation import principal_pinch_axis
+
+    base = TrialConfig()
+    moved = run_trial("tennis_ball", "stabilized", 1, config=SINGLE_CHANGES["move_at_contact"].config(base))
+    assert trial_fingerprint(moved)["row"] != _committed_fingerprint("tennis_ball/stabilized/1")["row"]
+    # the uninformed operator pinches the gelatin box across its 28 mm (local y), not the catalog's 73 mm (x)
+    poses = {}
+    for informed in (True, False):
+        config = with_setting(base, "operator.informed", informed)
+        env = HandEnv(config.env)
+        try:
+            _, info = env.reset(object_key="gelatin_box", seed=1, observe=False)
+            assert principal_pinch_axis(env.spec) == 1
+            poses[informed] = info["presented_pose"]
+        finally:
+            env.close()
+    assert not np.allclose(poses[True][1], poses[False][1])

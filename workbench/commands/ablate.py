@@ -1,5 +1,5 @@
-"""`workbench ablate`: the stabilizer's layers, sensor noise, classifiers, placement spread
-(`workbench.learning.ablate`)."""
+"""`workbench ablate`: the stabilizer's layers, sensor noise, classifiers, placement spread, and the single-change
+experiments by `--variants` (`workbench.learning.ablate`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from pathlib import Path
 
 from workbench.core import paths
 from workbench.core.atomic import write_report
-from workbench.learning.ablate import JSON_NAME, QUICK_OBJECTS, QUICK_TRIALS, TEXT_NAME, AblationSettings, ablate
+from workbench.learning.ablate import (DEFAULT_GROUPS, GROUPS, JSON_NAME, QUICK_OBJECTS, QUICK_TRIALS, TEXT_NAME,
+                                       AblationSettings, ablate, parse_variants)
 from workbench.learning.ablation_report import format_ablation, write_ablation_plots
 
 __all__ = ["configure", "run"]
@@ -25,13 +26,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=None, help="trials per object and variant (default 20; "
                                                                  f"--quick {QUICK_TRIALS})")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--variants", default=None,
+                        help=f"comma-separated groups to run, of {', '.join(GROUPS)} (default: "
+                             f"{','.join(DEFAULT_GROUPS)})")
     parser.add_argument("--no-progress", action="store_true")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run `workbench ablate`; prints the report and the files written into `--out`."""
     overrides = {k: v for k, v in (("objects", args.objects), ("trials", args.trials)) if v is not None}
-    overrides.update(seed=args.seed, workers=args.workers)
+    overrides.update(seed=args.seed, workers=args.workers, variants=parse_variants(args.variants))
     settings = AblationSettings.quick(**overrides) if args.quick else AblationSettings(**overrides)
     out = Path(args.out) if args.out else paths.default_ablate_dir(quick=args.quick)
     data = ablate(settings, out=out, progress=not args.no_progress)

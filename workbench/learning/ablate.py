@@ -20,7 +20,18 @@ differ only in what is ablated. Collections land in `DIR/trials/<variant>.parque
    the narrow trials of the training folds, tested on the wide trials of the test fold (so no trial index is on
    both sides).
 
-Variants (1) and (2) are scored by 4-fold CV of kernel RLS (`workbench.learning.experiments.evaluate`), with McNemar's
+5. Single-change experiments (`--variants`, issue 28): each changes exactly one setting of the base `TrialConfig`
+   (`SINGLE_CHANGES`), stabilized, against `full` on the same placements: `encoders_ideal` (the encoders exact,
+   the taxels as they are), `taxels_ideal` (every taxel imperfection off, the encoders as they are),
+   `cover_spread` (the cover's spread swept over `COVER_SPREADS_M`, with the force estimate's error over the pad
+   at each level, `force_estimate_error`: no trial), `uninformed_operator` (`OperatorConfig.informed` off) and
+   `move_at_contact` (`ProtocolConfig.reference_move_start` "contact": protocol 8 without the move after release).
+
+`workbench ablate` runs groups 1-4 (`DEFAULT_GROUPS`) unless `--variants` names others (`GROUPS`); before it
+starts it prints its expected run time (the trials it has left, one trial timed now:
+`workbench.learning.replicate.expected_run_s`).
+
+Variants (1), (2) and (5) are scored by 4-fold CV of kernel RLS (`workbench.learning.experiments.evaluate`), with McNemar's
 exact test against `full` on the trials ok in both (paired by object and trial index).
 
 The report's text tables and plots are `workbench.learning.ablation_report`'s.
@@ -31,7 +42,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +76,110 @@ LAYER_VARIANTS: dict[str, tuple[str, dict[str, Any], str]] = {
     "high_level_off": ("stabilized", {"high_level": False}, "object-position controller off (fixed set-points)"),
     "position_pinch": ("stabilized", {"pinch": "position"}, "force loops replaced by a position-controlled pinch"),
 }
+
+
+#: The cover spreads (m) the `cover_spread` variant sweeps: the half-space spread through the cover (1 mm), the
+#: model's 2.5 mm (`TactileConfig.cover_spread_m`) and values between and above.
+COVER_SPREADS_M: tuple[float, ...] = (0.0010, 0.0015, 0.0025, 0.0035)
+COVER_SPREAD_PATH = "world.tactile.cover_spread_m"
+
+
+@dataclasses.dataclass(frozen=True)
+class SingleChange:
+    """One single-change experiment: the stabilized condition with one setting of the base config changed.
+
+    Attributes:
+        name: the variant's name (its collection is `trials/<name>.parquet`).
+        path: the dotted path of the one setting it changes (`with_setting`).
+        value: the new value, from the base config's value at `path` (a function of it).
+        what: what it changes, in words.
+        size: the size it is run at and why: "full" (the settings' objects and trials, 30 x 20 by default:
+            the effect it measures is a few points).
+    """
+
+    name: str
+    path: str
+    value: Any
+    what: str
+    size: str = "full"
+
+    def config(self, base: Any) -> Any:
+        """The base config with this variant's one setting changed."""
+        return with_setting(base, self.path, self.value(_get(base, self.path)))
+
+
+#: The single-change experiments issue 28 lists, by `--variants` name; `cover_spread` is a sweep of
+#: `COVER_SPREADS_M` (one `SingleChange` per level, `cover_spread_changes`).
+SINGLE_CHANGES: dict[str, SingleChange] = {
+    "encoders_ideal": SingleChange(
+        "encoders_ideal", "world.hand.encoder", lambda encoder: encoder.exact(),
+        "the encoders exact (no noise, no quantization), the taxels as they are"),
+    "taxels_ideal": SingleChange(
+        "taxels_ideal", "world.tactile", lambda tactile: tactile.noise_free(),
+        "every taxel imperfection off (noise, offset, drift, gain spread, threshold), the encoders as they are"),
+    "uninformed_operator": SingleChange(
+        "uninformed_operator", "operator.informed", lambda _: False,
+        "the operator does not know the object: principal-axis pinch, assumed friction, no weight or stiffness"),
+    "move_at_contact": SingleChange(
+        "move_at_contact", "protocol.reference_move_start", lambda _: "contact",
+        "protocol 8 without the move after release: the references move from contact, the operator holding"),
+}
+
+
+def cover_spread_changes(spreads_m: Sequence[float] = COVER_SPREADS_M) -> list[SingleChange]:
+    """The `cover_spread` sweep: one single change of `TactileConfig.cover_spread_m` per level."""
+    return [SingleChange(f"cover_spread_{1000 * v:g}mm", COVER_SPREAD_PATH, (lambda _, v=float(v): v),
+                         f"cover spread {1000 * v:g} mm") for v in spreads_m]
+
+
+#: What `--variants` can name: the four ablations of the default run and the single changes.
+DEFAULT_GROUPS: tuple[str, ...] = ("layers", "noise", "classifiers", "placement")
+GROUPS: tuple[str, ...] = DEFAULT_GROUPS + ("encoders_ideal", "taxels_ideal", "cover_spread", "uninformed_operator",
+                                            "move_at_contact")
+
+
+def parse_variants(text: str | None) -> tuple[str, ...]:
+    """`--variants a,b,...` as group names (None or "": `DEFAULT_GROUPS`).
+
+    Raises:
+        ConfigError: a name that is not one of `GROUPS` (the message names it and lists them).
+    """
+    if not text:
+        return DEFAULT_GROUPS
+    names = tuple(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
+    unknown = [n for n in names if n not in GROUPS]
+    if unknown or not names:
+        raise ConfigError(f"invalid --variants {text!r}: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
+                          f"expected a comma-separated list of {', '.join(GROUPS)}")
+    return names
+
+
+def force_estimate_error(config: Any, *, force_n: float = 2.0) -> dict[str, Any]:
+    """The taxel model's force estimate against the applied force over the pad: no trial.
+
+    Each hard probe of `workbench.sim.taxel_response.PROBES` (a box face, a box edge, spheres of 30 and 75 mm)
+    pushes `force_n` at the 5 x 5 grid of pad points of tests/test_tactile.py (x from -10.3 to -14.1 mm along
+    the finger, -30 to 30 deg about it), noise-free; the ratio is `force_estimate_n` / `force_n`.
+
+    Args:
+        config: a `TactileConfig`.
+        force_n: the push (N).
+
+    Returns:
+        {"force_n", "n_points", "ratio_min", "ratio_max", "max_abs_error" (max |ratio - 1|), "by_probe":
+        {probe: {"ratio_min", "ratio_max"}}}.
+    """
+    from workbench.sim.taxel_response import PROBES, force_estimate_n, probe_counts
+
+    ideal = config.noise_free()
+    by_probe, ratios = {}, []
+    for kind in PROBES:
+        r = [float(force_estimate_n(probe_counts(kind, force_n, ideal, x, angle), ideal)) / force_n
+             for x in (-0.0103, -0.0112, -0.0122, -0.0131, -0.0141) for angle in np.radians([-30, -15, 0, 15, 30])]
+        by_probe[kind] = {"ratio_min": min(r), "ratio_max": max(r)}
+        ratios += r
+    return {"force_n": force_n, "n_points": len(ratios), "ratio_min": min(ratios), "ratio_max": max(ratios),
+            "max_abs_error": max(abs(r - 1.0) for r in ratios), "by_probe": by_probe}
 
 
 def with_setting(config: Any, path: str, value: Any) -> Any:
@@ -117,6 +232,8 @@ class AblationSettings:
         narrow_factor: the narrow operator spread's ranges as a fraction of the default ones.
         feature_sets: the feature sets every variant is scored on (kernel RLS).
         classifier_sets: the feature sets the classifiers are compared on.
+        variants: the groups to run (`GROUPS`; default `DEFAULT_GROUPS`, the four ablations).
+        cover_spreads_m: the `cover_spread` variant's levels (m).
     """
 
     objects: str = "all"
@@ -128,8 +245,13 @@ class AblationSettings:
     narrow_factor: float = 0.5
     feature_sets: tuple[str, ...] = SCORED_SETS
     classifier_sets: tuple[str, ...] = CLASSIFIER_SETS
+    variants: tuple[str, ...] = DEFAULT_GROUPS
+    cover_spreads_m: tuple[float, ...] = COVER_SPREADS_M
 
     def __post_init__(self) -> None:
+        parse_variants(",".join(self.variants) if self.variants else "-")
+        if not self.cover_spreads_m or any(not 0 < v <= 0.01 for v in self.cover_spreads_m):
+            raise ConfigError.out_of_range("cover_spreads_m", self.cover_spreads_m, "levels in (0, 0.01] m")
         if not (isinstance(self.trials, int) and self.trials >= 4):
             raise ConfigError.out_of_range("trials", self.trials, "an integer >= 4 (4-fold cross-validation)")
         if not (isinstance(self.workers, int) and self.workers >= 1):
@@ -163,10 +285,15 @@ class _Collector:
         self.done: dict[str, tuple[str, pd.DataFrame]] = {}
         self.wall_s: dict[str, float] = {}
 
+    @staticmethod
+    def key(condition: str, config: Any) -> str:
+        """What makes two collections the same: the condition and every setting."""
+        return f"{condition}:{dataclasses.asdict(config)!r}"
+
     def __call__(self, name: str, condition: str, config: Any) -> pd.DataFrame:
         from workbench.data.dataset import collect
 
-        key = f"{condition}:{dataclasses.asdict(config)!r}"
+        key = self.key(condition, config)
         if key in self.done:
             return self.done[key][1]
         t0 = time.perf_counter()
@@ -307,6 +434,67 @@ def run_classifiers(df: pd.DataFrame, settings: AblationSettings) -> dict[str, A
     return out
 
 
+def _narrow_config(base: Any, factor: float) -> Any:
+    """The base config with every range of the operator's spread times `factor`."""
+    op = base.operator
+    return dataclasses.replace(base, operator=dataclasses.replace(
+        op, lateral_range_m=factor * op.lateral_range_m, axial_range_m=factor * op.axial_range_m,
+        roll_range_deg=factor * op.roll_range_deg, pitch_range_deg=factor * op.pitch_range_deg,
+        yaw_range_deg=factor * op.yaw_range_deg))
+
+
+def _single_changes(group: str, settings: AblationSettings) -> list[SingleChange]:
+    return cover_spread_changes(settings.cover_spreads_m) if group == "cover_spread" else [SINGLE_CHANGES[group]]
+
+
+def planned_collections(settings: AblationSettings, base: Any) -> list[tuple[str, str, Any]]:
+    """Every collection the selected groups run, as (name, condition, config), each once (the order they run)."""
+    plan: list[tuple[str, str, Any]] = []
+    for group in settings.variants:
+        if group == "layers":
+            plan += [(name, condition, dataclasses.replace(base, protocol=dataclasses.replace(base.protocol, **ov)))
+                     for name, (condition, ov, _) in LAYER_VARIANTS.items()]
+        elif group == "noise":
+            plan.append(("full", "stabilized", base))
+            for sweep, path, levels, unit in (("taxel", TAXEL_NOISE_PATH, settings.taxel_noise_counts, "counts"),
+                                              ("encoder", ENCODER_NOISE_PATH, settings.encoder_noise_deg, "deg")):
+                if has_setting(base, path):
+                    plan += [(f"noise_{sweep}_{level:g}{unit}", "stabilized", with_setting(base, path, float(level)))
+                             for level in levels]
+        elif group == "classifiers":
+            plan.append(("full", "stabilized", base))
+        elif group == "placement":
+            plan += [("full", "stabilized", base),
+                     ("placement_narrow", "stabilized", _narrow_config(base, settings.narrow_factor))]
+        else:
+            plan.append(("full", "stabilized", base))
+            plan += [(c.name, "stabilized", c.config(base)) for c in _single_changes(group, settings)]
+    seen, out = set(), []
+    for name, condition, config in plan:
+        key = _Collector.key(condition, config)
+        if key not in seen:
+            seen.add(key)
+            out.append((name, condition, config))
+    return out
+
+
+def run_single_change(collector: _Collector, settings: AblationSettings, base: Any, group: str) -> dict[str, Any]:
+    """Ablation (5): one single-change experiment (or the cover spread's sweep), stabilized, against `full`."""
+    full = _score(collector("full", "stabilized", base), "stabilized", settings.seed, settings.feature_sets)
+    rows = []
+    for change in _single_changes(group, settings):
+        config = change.config(base)
+        df = collector(change.name, "stabilized", config)
+        cv = _score(df, "stabilized", settings.seed, settings.feature_sets)
+        row = {"name": change.name, "path": change.path, "value": _get(config, change.path),
+               "default": _get(base, change.path), "what": change.what, "size": change.size,
+               **_variant_row(df, "stabilized", cv, full)}
+        if group == "cover_spread":
+            row["force_estimate"] = force_estimate_error(_get(config, "world.tactile"))
+        rows.append(row)
+    return {"rows": rows}
+
+
 def run_placement(collector: _Collector, settings: AblationSettings, base: Any) -> dict[str, Any]:
     """Ablation (4): trained on a narrow operator spread, tested on the wide (default) one."""
     from sklearn.model_selection import StratifiedKFold
@@ -314,12 +502,10 @@ def run_placement(collector: _Collector, settings: AblationSettings, base: Any) 
     from workbench.learning.crossval import fit_predict
     from workbench.protocol.features import feature_matrix
 
-    op, f = base.operator, settings.narrow_factor
-    narrow_op = dataclasses.replace(op, lateral_range_m=f * op.lateral_range_m, axial_range_m=f * op.axial_range_m,
-                                    roll_range_deg=f * op.roll_range_deg, pitch_range_deg=f * op.pitch_range_deg,
-                                    yaw_range_deg=f * op.yaw_range_deg)
+    op, narrow_config = base.operator, _narrow_config(base, settings.narrow_factor)
+    narrow_op = narrow_config.operator
     wide = collector("full", "stabilized", base)
-    narrow = collector("placement_narrow", "stabilized", dataclasses.replace(base, operator=narrow_op))
+    narrow = collector("placement_narrow", "stabilized", narrow_config)
     out: dict[str, Any] = {"narrow_operator": dataclasses.asdict(narrow_op), "wide_operator": dataclasses.asdict(op)}
     for name, df in (("narrow_cv", narrow), ("wide_cv", wide)):
         cv = _score(df, "stabilized", settings.seed, settings.feature_sets)
@@ -354,20 +540,51 @@ def run_placement(collector: _Collector, settings: AblationSettings, base: Any) 
     return out
 
 
+def estimate(settings: AblationSettings, out: Path, base: Any, trial_fn: TrialFunction | None,
+             echo: Callable[[str], None]) -> dict[str, Any]:
+    """The trials the run has left and its expected run time, printed before it starts
+    (`workbench.learning.replicate.expected_run_s`: one trial timed now); no trial is timed when none is left."""
+    from workbench.data.parts import completed_trials
+    from workbench.learning.replicate import duration_text, expected_run_s
+    from workbench.core.seeds import trial_seed
+    from workbench.objects.catalog import open_catalog
+
+    keys = [spec.key for spec in open_catalog(base.catalog).select(settings.objects)]
+    plan = planned_collections(settings, base)
+    per_collection = len(keys) * settings.trials
+    left = sum(max(0, per_collection - completed_trials(out / "trials" / f"{name}.parquet")) for name, _, _ in plan)
+    result = {"collections": [name for name, _, _ in plan], "trials_total": per_collection * len(plan),
+              "trials_left": left, "per_trial_s": None, "trials_s": 0.0, "workers": settings.workers}
+    if left:
+        per_trial, trials_s = expected_run_s(trial_fn, keys[0], trial_seed(settings.seed, keys[0], 0), config=base,
+                                             trials_left=left, workers=settings.workers)
+        result.update(per_trial_s=per_trial, trials_s=trials_s)
+        echo(f"expected run time: about {duration_text(trials_s)} for the {left} trials left of "
+             f"{result['trials_total']} ({len(plan)} collections of {len(keys)} objects x {settings.trials} trials; "
+             f"{per_trial:.2f} s per trial, one measured now, on {settings.workers} workers)")
+    else:
+        echo(f"expected run time: every trial of the {len(plan)} collections is collected; scoring only")
+    return result
+
+
 def ablate(settings: AblationSettings, *, out: str | os.PathLike, base_config: Any = None,
-           progress: bool = True, trial_fn: TrialFunction | None = None) -> dict[str, Any]:
-    """Run the four ablations (module docstring) and return their JSON-able report.
+           progress: bool = True, trial_fn: TrialFunction | None = None,
+           echo: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run the selected ablations (module docstring; `settings.variants`) and return their JSON-able report.
 
     Args:
-        settings: objects, trials, seeds, workers, noise levels.
+        settings: objects, trials, seeds, workers, noise levels, the groups to run.
         out: directory for the collections (`trials/`); created.
         base_config: the `TrialConfig` every variant starts from (None: the default).
         progress: progress bars of the collections on stderr.
         trial_fn: the trial function (None: `workbench.protocol.trial.run_trial`; tests pass a stand-in).
+        echo: where the expected run time goes (None: stdout).
 
     Returns:
-        {"settings", "layers", "noise", "classifiers", "placement", "warnings", "collection_wall_s",
-        "provenance" (`workbench.learning.provenance.report_provenance` of the base config)}.
+        {"settings", "layers", "noise", "classifiers", "placement" (each present when its group ran),
+        "single_changes" (group -> `run_single_change`, when one ran), "estimate", "warnings",
+        "collection_wall_s", "total_wall_s", "provenance" (`workbench.learning.provenance.report_provenance` of
+        the base config)}.
     """
     from workbench.core.atomic import jsonable
     from workbench.learning.provenance import report_provenance
@@ -376,15 +593,27 @@ def ablate(settings: AblationSettings, *, out: str | os.PathLike, base_config: A
     base = TrialConfig() if base_config is None else base_config
     provenance = report_provenance(config=base)
     out = Path(out)
+    echo = echo or (lambda line: print(line, flush=True))
+    expected = estimate(settings, out, base, trial_fn, echo)
     collector = _Collector(out, settings, progress, trial_fn)
     warnings: list[str] = []
     t0 = time.perf_counter()
-    layers = run_layers(collector, settings, base)
-    noise = run_noise(collector, settings, base, warnings)
-    classifiers = run_classifiers(collector("full", "stabilized", base), settings)
-    placement = run_placement(collector, settings, base)
+    data: dict[str, Any] = {"settings": dataclasses.asdict(settings)}
+    single: dict[str, Any] = {}
+    for group in settings.variants:
+        if group == "layers":
+            data["layers"] = run_layers(collector, settings, base)
+        elif group == "noise":
+            data["noise"] = run_noise(collector, settings, base, warnings)
+        elif group == "classifiers":
+            data["classifiers"] = run_classifiers(collector("full", "stabilized", base), settings)
+        elif group == "placement":
+            data["placement"] = run_placement(collector, settings, base)
+        else:
+            single[group] = run_single_change(collector, settings, base, group)
+    if single:
+        data["single_changes"] = single
     return jsonable({
-        "settings": dataclasses.asdict(settings), "layers": layers, "noise": noise, "classifiers": classifiers,
-        "placement": placement, "warnings": warnings, "collection_wall_s": dict(collector.wall_s),
+        **data, "estimate": expected, "warnings": warnings, "collection_wall_s": dict(collector.wall_s),
         "total_wall_s": time.perf_counter() - t0, "provenance": provenance,
     })

@@ -22,44 +22,69 @@ def _p(m: Mapping[str, Any] | None) -> str:
 
 
 def format_ablation(data: Mapping[str, Any]) -> str:
-    """The four ablations as text tables."""
+    """The ablations that ran as text tables."""
     s = data["settings"]
     sets, csets = s["feature_sets"], s["classifier_sets"]
     lines = [f"Ablations (`workbench ablate`): objects {s['objects']}, {s['trials']} trials per object and variant, "
              f"seed {s['seed']}, the same placements in every variant; accuracy (%) of kernel RLS, 4-fold CV", ""]
     head = f"{'':24}{'ok %':>7}{'alpha std':>10}" + "".join(f"{n:>18}" for n in sets) + f"{'McNemar p (pairs)':>20}"
-    lines += ["1. Layers of the stabilizer", head]
-    for name, r in data["layers"].items():
-        lines.append(f"{name:24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
-                     + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets)
-                     + f"{_p(r.get('mcnemar_vs_full_all')):>20}")
-    lines.append("  alpha std: median over objects of the std of alpha_o at the end of the stabilization (rad); "
-                 "McNemar: All features against full")
-    lines += ["", "2. Sensor noise (stabilized)"]
-    for sweep, sw in data["noise"].items():
-        lines.append(f"  {sweep} noise ({sw['path']}, default {sw['default']:g} {sw['unit']})")
-        lines.append(f"{'  level':24}{'ok %':>7}{'alpha std':>10}" + "".join(f"{n:>18}" for n in sets))
-        for r in sw["levels"]:
-            lines.append(f"  {r['level']:<8g}{sw['unit']:14}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
-                         + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets))
-    c = data["classifiers"]
-    lines += ["", f"3. Classifiers on the same folds (full, {c['n_objects']} objects, {c['n_trials']} trials; "
-              "fit time: mean per fold and feature set, wall clock, machine dependent)",
-              f"{'':22}" + "".join(f"{n:>18}" for n in csets) + f"{'fit s':>13}"]
-    for name, per_set in c["results"].items():
-        lines.append(f"{name:22}" + "".join(f"{percent_of(per_set[n]):>18}" for n in csets)
-                     + f"{np.mean([per_set[n]['fit_time_s'] for n in csets]):13.3f}")
-    pl = data["placement"]
-    lines += ["", f"4. Placement generalisation (stabilized; narrow: every operator range x "
-              f"{s['narrow_factor']:g}, e.g. +-{1000 * pl['narrow_operator']['lateral_range_m']:.0f} mm; wide: the "
-              f"default +-{1000 * pl['wide_operator']['lateral_range_m']:.0f} mm)",
-              f"{'':24}" + "".join(f"{n:>18}" for n in sets)]
-    for name in ("narrow_cv", "wide_cv", "narrow_to_wide"):
-        row = pl.get(name) or {}
-        lines.append(f"{name:24}" + "".join(f"{percent_of(row.get(n)):>18}" for n in sets))
+    if "layers" in data:
+        lines += ["1. Layers of the stabilizer", head]
+        for name, r in data["layers"].items():
+            lines.append(f"{name:24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
+                         + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets)
+                         + f"{_p(r.get('mcnemar_vs_full_all')):>20}")
+        lines.append("  alpha std: median over objects of the std of alpha_o at the end of the stabilization (rad); "
+                     "McNemar: All features against full")
+        lines.append("")
+    if "noise" in data:
+        lines += ["2. Sensor noise (stabilized)"]
+        for sweep, sw in data["noise"].items():
+            lines.append(f"  {sweep} noise ({sw['path']}, default {sw['default']:g} {sw['unit']})")
+            lines.append(f"{'  level':24}{'ok %':>7}{'alpha std':>10}" + "".join(f"{n:>18}" for n in sets))
+            for r in sw["levels"]:
+                lines.append(f"  {r['level']:<8g}{sw['unit']:14}{100 * r['ok_rate']:7.1f}"
+                             f"{r['alpha_std_median_rad']:10.4f}"
+                             + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets))
+        lines.append("")
+    if "classifiers" in data:
+        c = data["classifiers"]
+        lines += [f"3. Classifiers on the same folds (full, {c['n_objects']} objects, {c['n_trials']} trials; "
+                  "fit time: mean per fold and feature set, wall clock, machine dependent)",
+                  f"{'':22}" + "".join(f"{n:>18}" for n in csets) + f"{'fit s':>13}"]
+        for name, per_set in c["results"].items():
+            lines.append(f"{name:22}" + "".join(f"{percent_of(per_set[n]):>18}" for n in csets)
+                         + f"{np.mean([per_set[n]['fit_time_s'] for n in csets]):13.3f}")
+        lines.append("")
+    if "placement" in data:
+        pl = data["placement"]
+        lines += [f"4. Placement generalisation (stabilized; narrow: every operator range x "
+                  f"{s['narrow_factor']:g}, e.g. +-{1000 * pl['narrow_operator']['lateral_range_m']:.0f} mm; wide: "
+                  f"the default +-{1000 * pl['wide_operator']['lateral_range_m']:.0f} mm)",
+                  f"{'':24}" + "".join(f"{n:>18}" for n in sets)]
+        for name in ("narrow_cv", "wide_cv", "narrow_to_wide"):
+            row = pl.get(name) or {}
+            lines.append(f"{name:24}" + "".join(f"{percent_of(row.get(n)):>18}" for n in sets))
+        lines.append("")
+    if data.get("single_changes"):
+        lines += ["5. Single changes (stabilized, one setting changed against full, the same placements)", head]
+        for group, g in data["single_changes"].items():
+            for r in g["rows"]:
+                lines.append(f"{r['name']:24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
+                             + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets)
+                             + f"{_p(r.get('mcnemar_vs_full_all')):>20}")
+                lines.append(f"  {r['path']} = {r['value']!r} (default {r['default']!r}): {r['what']}; size "
+                             f"{r['size']}")
+                fe = r.get("force_estimate")
+                if fe:
+                    lines.append(f"  force estimate / applied {fe['force_n']:g} N over {fe['n_points']} pad points "
+                                 f"and probes: {fe['ratio_min']:.2f}-{fe['ratio_max']:.2f} (largest error "
+                                 f"{100 * fe['max_abs_error']:.0f} %)")
+        lines.append("")
     for w in data["warnings"]:
         lines.append(f"warning: {w}")
-    lines.append("")
+    if data["warnings"]:
+        lines.append("")
     lines.append("collection wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in data["collection_wall_s"].items())
                  + f"; total {data['total_wall_s']:.0f} s")
     lines += ["", *format_provenance(data.get("provenance"))]
@@ -67,8 +92,8 @@ def format_ablation(data: Mapping[str, Any]) -> str:
 
 
 def write_ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> list[Path]:
-    """One figure per ablation: `ablation_layers.png`, `ablation_noise.png`, `ablation_classifiers.png`,
-    `ablation_placement.png`."""
+    """One figure per ablation that ran: `ablation_layers.png`, `ablation_noise.png`, `ablation_classifiers.png`,
+    `ablation_placement.png`, `ablation_single_changes.png`."""
     from matplotlib.figure import Figure
 
     from workbench.learning.plots import _save
@@ -94,11 +119,13 @@ def write_ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) ->
         fig.tight_layout()
         return _save(fig, path)
 
-    n_obj = data["classifiers"]["n_objects"]
-    written.append(bars(f"Layers of the stabilizer (kernel RLS, 4-fold CV, {n_obj} objects)",
-                        {n: r["accuracy"] for n, r in data["layers"].items()}, data["settings"]["feature_sets"],
-                        out / "ablation_layers.png"))
-    if data["noise"]:
+    if "layers" in data:
+        n_obj = (data["classifiers"]["n_objects"] if "classifiers" in data
+                 else next((a["n_objects"] for a in data["layers"]["full"]["accuracy"].values()), 0))
+        written.append(bars(f"Layers of the stabilizer (kernel RLS, 4-fold CV, {n_obj} objects)",
+                            {n: r["accuracy"] for n, r in data["layers"].items()}, data["settings"]["feature_sets"],
+                            out / "ablation_layers.png"))
+    if data.get("noise"):
         fig = Figure(figsize=(4.0 * len(data["noise"]), 3.6))
         for k, (sweep, sw) in enumerate(data["noise"].items()):
             ax = fig.add_subplot(1, len(data["noise"]), k + 1)
@@ -114,10 +141,18 @@ def write_ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) ->
         fig.suptitle("Recognition against sensor noise (stabilized, kernel RLS)", fontsize=9)
         fig.tight_layout()
         written.append(_save(fig, out / "ablation_noise.png"))
-    written.append(bars(f"Classifiers on the same folds ({n_obj} objects)", data["classifiers"]["results"],
-                        data["settings"]["classifier_sets"], out / "ablation_classifiers.png"))
-    pl = data["placement"]
-    groups = {n: pl.get(n) or {} for n in ("narrow_cv", "wide_cv", "narrow_to_wide")}
-    written.append(bars("Placement: narrow and wide operator spreads", groups, data["settings"]["feature_sets"],
-                        out / "ablation_placement.png"))
+    if "classifiers" in data:
+        written.append(bars(f"Classifiers on the same folds ({data['classifiers']['n_objects']} objects)",
+                            data["classifiers"]["results"], data["settings"]["classifier_sets"],
+                            out / "ablation_classifiers.png"))
+    if "placement" in data:
+        pl = data["placement"]
+        groups = {n: pl.get(n) or {} for n in ("narrow_cv", "wide_cv", "narrow_to_wide")}
+        written.append(bars("Placement: narrow and wide operator spreads", groups, data["settings"]["feature_sets"],
+                            out / "ablation_placement.png"))
+    if data.get("single_changes"):
+        rows = [r for g in data["single_changes"].values() for r in g["rows"]]
+        written.append(bars("Single changes against the full stabilizer (kernel RLS, 4-fold CV)",
+                            {r["name"]: r["accuracy"] for r in rows}, data["settings"]["feature_sets"],
+                            out / "ablation_single_changes.png"))
     return written

@@ -253,7 +253,6 @@ def _estimate(settings: ReplicateSettings, out: Path, trial_fn: Any, config: Any
               echo: Callable[[str], None]) -> dict[str, Any]:
     """Time one trial (the first the first unfinished collection runs) and project the trials left."""
     from workbench.data.parts import completed_trials
-    from workbench.data.trial_function import load_trial_fn
     from workbench.objects.catalog import open_catalog
 
     cat = catalog if catalog is not None and not isinstance(catalog, (str, os.PathLike)) else open_catalog(catalog)
@@ -262,14 +261,9 @@ def _estimate(settings: ReplicateSettings, out: Path, trial_fn: Any, config: Any
     done = sum(completed_trials(out / f"seed-{s}" / "dataset.parquet") for s in settings.seeds)
     left = settings.collections * per_collection - done
     workers = settings.workers or os.cpu_count() or 1
-    fn = load_trial_fn(trial_fn) if isinstance(trial_fn, str) else trial_fn
-    if fn is None:
-        from workbench.protocol.trial import run_trial as fn
-    t0 = time.perf_counter()
-    fn(keys[0], "stabilized", trial_seed(settings.seed_base, keys[0], 0), config=config)
-    per_trial = time.perf_counter() - t0
-    trials_s = per_trial * left / min(workers, max(left, 1))
-    echo(f"expected run time: about {_duration(trials_s)} for the {left} trials left of "
+    per_trial, trials_s = expected_run_s(trial_fn, keys[0], trial_seed(settings.seed_base, keys[0], 0), config=config,
+                                         trials_left=left, workers=workers)
+    echo(f"expected run time: about {duration_text(trials_s)} for the {left} trials left of "
          f"{settings.collections * per_collection} ({per_trial:.2f} s per trial, one measured now, on {workers} "
          f"workers), plus each collection's evaluation and {settings.cv_repeats - 1} more 4-fold repeats (about "
          f"{settings.cv_repeats + 1} times a 68 s evaluation at the paper's size, docs/experiments.md Speed)")
@@ -277,7 +271,33 @@ def _estimate(settings: ReplicateSettings, out: Path, trial_fn: Any, config: Any
             "workers": workers, "trials_s": trials_s}
 
 
-def _duration(seconds: float) -> str:
+def expected_run_s(trial_fn: Any, object_key: str, seed: int, *, config: Any, trials_left: int,
+                   workers: int) -> tuple[float, float]:
+    """Time one stabilized trial now and project the trials left over the workers.
+
+    Args:
+        trial_fn: the trial function, a "module:function" name, or None (`workbench.protocol.trial.run_trial`).
+        object_key, seed: the trial timed (one the run would run anyway, so its time is representative).
+        config: the `TrialConfig` it runs with.
+        trials_left: how many trials the run has left.
+        workers: worker processes.
+
+    Returns:
+        (seconds per trial, expected seconds for the trials left).
+    """
+    from workbench.data.trial_function import load_trial_fn
+
+    fn = load_trial_fn(trial_fn) if isinstance(trial_fn, str) else trial_fn
+    if fn is None:
+        from workbench.protocol.trial import run_trial as fn
+    t0 = time.perf_counter()
+    fn(object_key, "stabilized", seed, config=config)
+    per_trial = time.perf_counter() - t0
+    return per_trial, per_trial * trials_left / min(workers, max(trials_left, 1))
+
+
+def duration_text(seconds: float) -> str:
+    """A run time as the expected-run-time lines print it: seconds under 2 minutes, else minutes."""
     return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
 
 

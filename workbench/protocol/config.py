@@ -106,6 +106,10 @@ class ProtocolConfig:
         benchmark_theta_np: where the benchmark holds Theta_np: "contact" (the paper: the configuration at first
             contact) or "model_mean" (an ablation: the stable-grasp model's mean, so that the benchmark differs
             from the stabilizer in alpha_o^r only).
+        reference_move_start: when the references' move (`reference_move_s`) begins: "release" (protocol 8: once
+            the operator has let go, `release_after_s` into the stabilization) or "contact" (an ablation,
+            `workbench ablate --variants move_at_contact`: at the stabilization's start, while the operator
+            still holds the object).
     """
 
     control_period_s: float = 0.02
@@ -136,6 +140,7 @@ class ProtocolConfig:
     high_level: bool = True
     pinch: Literal["force", "position"] = "force"
     benchmark_theta_np: Literal["contact", "model_mean"] = "contact"
+    reference_move_start: Literal["release", "contact"] = "release"
 
     def __post_init__(self) -> None:
         positive = ("control_period_s", "contact_threshold_n", "approach_timeout_s", "grip_init_n",
@@ -155,6 +160,9 @@ class ProtocolConfig:
         if self.benchmark_theta_np not in ("contact", "model_mean"):
             raise ConfigError.out_of_range("benchmark_theta_np", self.benchmark_theta_np,
                                            "'contact' or 'model_mean'")
+        if self.reference_move_start not in ("release", "contact"):
+            raise ConfigError.out_of_range("reference_move_start", self.reference_move_start,
+                                           "'release' or 'contact'")
         if not (isinstance(self.stall_ticks, int) and self.stall_ticks >= 1):
             raise ConfigError.out_of_range("stall_ticks", self.stall_ticks, "an integer >= 1")
         if not (isinstance(self.tau_window_s, (int, float)) and math.isfinite(self.tau_window_s)
@@ -167,6 +175,11 @@ class ProtocolConfig:
                               "closure needs the rest")
         if self.grip_squeeze_n < self.grip_init_n:
             raise ConfigError(f"grip_squeeze_n={self.grip_squeeze_n} must be >= grip_init_n={self.grip_init_n}")
+
+    @property
+    def reference_move_delay_s(self) -> float:
+        """When the references' move begins, from the stabilization's start (s): `reference_move_start`."""
+        return self.release_after_s if self.reference_move_start == "release" else 0.0
 
 
 @dataclass(frozen=True)

@@ -307,7 +307,7 @@ class ScriptedProtocol:
         while w.time_s - t0 < pc.stabilize_s - 1e-9:
             # the references move once the operator has let go: moved against the operator's hold, the
             # fingertips slide over the held object instead of carrying it
-            a = min_jerk(w.time_s - t0 - pc.release_after_s, pc.reference_move_s)
+            a = min_jerk(w.time_s - t0 - pc.reference_move_delay_s, pc.reference_move_s)
             for m in OUTPUT_MOTORS:
                 self.command(m, theta_np_contact[m] + a * (theta_target[m] - theta_np_contact[m]))
             s = self.sense()

@@ -225,14 +225,21 @@ class HandEnv:
         w.step(1)
         opened = w.time_s
         thumb_pad, middle_pad = self.pad_points()
-        closed = self.closed_pads(spec.grasp_width_m)
+        # the informed operator pinches along the catalog's pinch axis (local x); the uninformed one along the
+        # principal axis a pinch takes first (`presentation.principal_pinch_axis`), the object turned to put it
+        # where local x would be
+        axis = 0 if self.config.operator.informed else presentation.principal_pinch_axis(spec)
+        width_m = spec.grasp_width_m if axis == 0 else presentation.object_extents_m(spec)[axis]
+        closed = self.closed_pads(width_m)
         self.placement = draw_placement(self.rng, thumb_pad_m=thumb_pad, middle_pad_m=middle_pad,
-                                        grasp_width_m=spec.grasp_width_m, config=self.config.operator,
+                                        grasp_width_m=width_m, config=self.config.operator,
                                         pinch_centre_m=(closed[0] + closed[1]) / 2.0)
-        w.add_object(spec, position_m=self.placement.position_m, orientation_xyzw=self.placement.orientation_xyzw)
-        held, move = self.clear_of_hand(np.array(self.placement.position_m), self.placement.orientation_xyzw,
-                                        level_xyzw=level_orientation(self.placement, thumb_pad, middle_pad),
-                                        square_xyzw=square_orientation(*closed))
+        drawn_xyzw = presentation.pinch_on_axis(self.placement.orientation_xyzw, axis)
+        w.add_object(spec, position_m=self.placement.position_m, orientation_xyzw=drawn_xyzw)
+        held, move = self.clear_of_hand(
+            np.array(self.placement.position_m), drawn_xyzw,
+            level_xyzw=presentation.pinch_on_axis(level_orientation(self.placement, thumb_pad, middle_pad), axis),
+            square_xyzw=presentation.pinch_on_axis(square_orientation(*closed), axis))
         w.hold_object(*held, max_force_n=spec.mass_kg * self.config.world.physics.gravity_m_s2
                       + self.config.operator_grip_n)
         w.step(1)
@@ -455,5 +462,6 @@ class HandEnv:
         """
         held, move, self.presentation_antipodal = presentation.clear_of_hand(
             self.world, self.spec, position, orientation_xyzw, grip_n=self.config.grip_init_n,
-            press_grip_n=self.config.grip_squeeze_n, level_xyzw=level_xyzw, square_xyzw=square_xyzw)
+            press_grip_n=self.config.grip_squeeze_n, level_xyzw=level_xyzw, square_xyzw=square_xyzw,
+            informed=self.config.operator.informed)
         return held, move

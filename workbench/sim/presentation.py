@@ -57,6 +57,13 @@ class OperatorConfig:
         roll_range_deg: half-width of the roll about the pinch axis (deg).
         pitch_range_deg: half-width of the pitch (deg).
         yaw_range_deg: half-width of the yaw about world up (deg).
+        informed: the operator knows the object (the default, every collection so far): it pinches the object
+            along the catalog's pinch axis (local x) and its search (`clear_of_hand`) judges a pinch with the
+            object's true friction, mass and contact stiffness. False (an ablation, `workbench ablate --variants
+            uninformed_operator`): the pinch axis is the object's principal axis that a pinch takes first
+            (`principal_pinch_axis`, the rule the catalog applies to meshes without a given pinch axis), and the
+            search assumes what a person handing over an unknown object can only guess: friction
+            `ASSUMED_FRICTION`, no weight, a rigid object (no press depth).
     """
 
     lateral_range_m: float = 0.006
@@ -65,8 +72,11 @@ class OperatorConfig:
     roll_range_deg: float = 20.0
     pitch_range_deg: float = 10.0
     yaw_range_deg: float = 15.0
+    informed: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.informed, bool):
+            raise ConfigError(f"informed={self.informed!r}: expected True or False")
         for name in ("lateral_range_m", "axial_range_m", "clearance_m"):
             if not 0 <= getattr(self, name) <= 0.03:
                 raise ConfigError.out_of_range(name, getattr(self, name), "in [0, 0.03] m")
@@ -163,6 +173,47 @@ def square_orientation(thumb_pad_m: np.ndarray, middle_pad_m: np.ndarray) -> tup
     return presentation_orientation(pinch_frame(thumb_pad_m, middle_pad_m))
 
 
+# -- the uninformed operator (`OperatorConfig.informed` False) ----------------------------------------------
+#: The friction coefficient an operator who does not know the object assumes in its search (1): 0.5, about
+#: the middle of the catalog's 0.3 (a slippery box) to 1.0 (rubber); a stated reason, not a measurement.
+ASSUMED_FRICTION = 0.5
+
+
+def object_extents_m(spec: ObjectSpec) -> tuple[float, float, float]:
+    """The object's extents along its local x, y, z (m), from its catalog sizes (`ObjectSpec.dims_m`)."""
+    d = tuple(float(v) for v in spec.dims_m)
+    if spec.shape == "sphere":
+        return (d[0], d[0], d[0])
+    if spec.shape in ("cylinder", "cup"):
+        return (d[0], d[0], d[1])
+    return (d[0], d[1], d[2])
+
+
+def principal_pinch_axis(spec: ObjectSpec) -> int:
+    """The local axis (0 x, 1 y, 2 z) an operator who does not know the catalog's pinch axis pinches: of the
+    object's axes (for the catalog's primitives and meshes, its principal axes), the narrowest whose extent the
+    hand can pinch (`workbench.objects.mesh.MIN_GRASP_WIDTH_M` .. `MAX_GRASP_WIDTH_M`), ties to the lower axis:
+    the rule `workbench.objects.mesh` applies to a mesh without a given pinch axis. 0 (the catalog's axis) when
+    no axis fits."""
+    from workbench.objects.mesh import MAX_GRASP_WIDTH_M, MIN_GRASP_WIDTH_M
+
+    extents = np.array(object_extents_m(spec))
+    fits = [int(i) for i in np.argsort(extents, kind="stable") if MIN_GRASP_WIDTH_M <= extents[i] <= MAX_GRASP_WIDTH_M]
+    return fits[0] if fits else 0
+
+
+#: Turns (object frame) that bring local axis i onto local x, where the presentation puts the pinch axis.
+_AXIS_TO_X = {1: Rotation.from_euler("z", -np.pi / 2), 2: Rotation.from_euler("y", np.pi / 2)}
+
+
+def pinch_on_axis(orientation_xyzw, axis: int) -> tuple[float, float, float, float]:
+    """A presentation's orientation (xyzw) turned so that the object's local `axis` lies where its local x was
+    (on the pinch axis); axis 0 returns it unchanged."""
+    if axis == 0:
+        return tuple(orientation_xyzw)
+    return tuple(float(v) for v in (Rotation.from_quat(orientation_xyzw) * _AXIS_TO_X[axis]).as_quat())
+
+
 # -- the operator's search: kinematic previews on ground-truth geometry --------------------------------------
 #: The presented object's centre sits at least this far below the fingertips' touch line (m): a pinched object
 #: is a pendulum about the pinch axis, stable only with its centre of mass below it; 2 mm covers the shift of
@@ -257,8 +308,8 @@ def closed_pads(hand: Hand, width_m: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_xyzw, *, grip_n: float,
-                  press_grip_n: float, level_xyzw=None,
-                  square_xyzw=None) -> tuple[tuple[np.ndarray, tuple], float, bool]:
+                  press_grip_n: float, level_xyzw=None, square_xyzw=None,
+                  informed: bool = True) -> tuple[tuple[np.ndarray, tuple], float, bool]:
     """Present the world's object (`spec`, loaded) so that only the thumb and middle fingertips will reach it.
 
     The operator holds the object between the fingertips, not against the palm or the phalanges. A
@@ -301,6 +352,8 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
         press_grip_n: the strongest grip (N) the fingertips will press with: the preview presses them as deep.
         level_xyzw: the levelled orientation to try (`level_orientation`), or None.
         square_xyzw: the squared orientation to try (`square_orientation`), or None.
+        informed: judge the pinch with the object's true friction, weight and press depth (the default); False:
+            with `ASSUMED_FRICTION`, no weight and no press depth (`OperatorConfig.informed`).
 
     Returns:
         ((position (3,), orientation xyzw) of the presentation, the move it needed (m; NaN: none fitted),
@@ -372,7 +425,7 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
         touch_z = [cp[5][2] for cp in touches]
         if w.object_pose()[0][2] > float(np.mean(touch_z)) - HANG_M:
             return NO_FIT
-        if not pinch_is_antipodal(touches, spec.friction):
+        if not pinch_is_antipodal(touches, friction):
             return FITS
         # pressed: each fingertip closed on until it sinks as deep as the squeeze's grip presses it (a soft
         # object's fingertip sinks millimetres, and near a thin object's edge the contact's normal then turns
@@ -392,17 +445,19 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
             # a phalanx reaches the object once the fingertips have sunk in (the thumb's middle phalanx on the
             # sponge's top face): it pushes the object where no force sensor sees it
             return ANTIPODAL
-        if pinch_is_antipodal(pressed, spec.friction, grip_n=grip_n, weight_n=weight_n):
+        if pinch_is_antipodal(pressed, friction, grip_n=grip_n, weight_n=weight_n):
             return CARRIES_WEIGHT
         return ANTIPODAL
 
     # per orientation, the smallest move that gives an antipodal pinch (else the smallest that fits); among
     # those the highest rank (CARRIES_WEIGHT > ANTIPODAL > FITS), then a drawn orientation before a levelled
     # one before a squared one, then the smallest move
-    weight_n = spec.mass_kg * w.config.physics.gravity_m_s2
+    weight_n = spec.mass_kg * w.config.physics.gravity_m_s2 if informed else 0.0
+    friction = spec.friction if informed else ASSUMED_FRICTION
     # as deep as the squeeze presses: a pinch judged at the 4 N grip alone put the sponge's fingertips on its
-    # edges' rims, which the 6 N squeeze pressed over them (docs/holding.md)
-    depth_m = w.config.softness.penetration_m(press_grip_n, spec.contact_stiffness_n_per_m, spec.grasp_width_m)
+    # edges' rims, which the 6 N squeeze pressed over them (docs/holding.md); unknown stiffness: taken as rigid
+    depth_m = (w.config.softness.penetration_m(press_grip_n, spec.contact_stiffness_n_per_m, spec.grasp_width_m)
+               if informed else 0.0)
     best = None  # (sort key, position, orientation)
     tries = [(0, orientation_xyzw, turn) for turn in (0.0, np.pi / 2, -np.pi / 2)]
     for group, xyzw in ((1, level_xyzw), (2, square_xyzw)):
