@@ -63,7 +63,8 @@ def _signature(condition, config):
     """What a variant changes, as the trial function receives it."""
     p, w = config.protocol, config.world
     return (condition, p.high_level, p.pinch, p.benchmark_theta_np, w.tactile.noise_counts,
-            w.hand.encoder.noise_deg, config.operator.lateral_range_m)
+            w.hand.encoder.noise_deg, config.operator.lateral_range_m, p.reference_move_start,
+            w.tactile.cover_spread_m)
 
 
 def neutral_trial(object_key, condition, seed, *, config=None, record_series=False):
@@ -269,3 +270,50 @@ def test_the_new_switches_change_what_they_name():
         finally:
             env.close()
     assert not np.allclose(poses[True][1], poses[False][1])
+
+
+@pytest.mark.slow
+def test_single_change_variants_run_on_the_same_placements_with_their_one_change(tmp_path):
+    from workbench.data.schema import read_dataset
+    from workbench.learning.experiments import evaluate, mcnemar
+
+    CALLS.clear()
+    lines: list[str] = []
+    settings = AblationSettings(objects="apple,orange,tennis_ball", trials=8, workers=1,
+                                feature_sets=("theta_grasp_init", "all"), variants=("cover_spread", "move_at_contact"),
+                                cover_spreads_m=(0.001, 0.0025))
+    data = ablate(settings, out=tmp_path, progress=False, trial_fn=neutral_trial, echo=lines.append)
+    # 3 collections (full, the 1 mm spread, the move at contact; the 2.5 mm spread is full) of 3 x 8 trials
+    assert lines[0].startswith("expected run time: about ") and "72 trials left of 72" in lines[0]
+    assert data["estimate"]["collections"] == ["full", "cover_spread_1mm", "move_at_contact"]
+    assert set(data) >= {"single_changes", "estimate"} and not set(data) & {"layers", "noise", "classifiers",
+                                                                             "placement"}
+    spread, move = data["single_changes"]["cover_spread"]["rows"], data["single_changes"]["move_at_contact"]["rows"]
+    assert [r["value"] for r in spread] == [0.001, 0.0025] and move[0]["value"] == "contact"
+    assert spread[0]["force_estimate"]["max_abs_error"] > spread[1]["force_estimate"]["max_abs_error"]
+    full = evaluate(read_dataset(tmp_path / "trials" / "full.parquet"), seed=0, curve_repeats=0,
+                    feature_sets=["all"]).table_i["stabilized"]["all"]
+    for row in (*spread, *move):
+        path = tmp_path / "trials" / f"{'full' if row['name'] == 'cover_spread_2.5mm' else row['name']}.parquet"
+        cv = evaluate(read_dataset(path), seed=0, curve_repeats=0, feature_sets=["all"]).table_i["stabilized"]["all"]
+        assert row["accuracy"]["all"]["mean"] == cv.mean, row["name"]
+        assert row["mcnemar_vs_full_all"] == mcnemar(full, cv)
+    # every trial (the timed one included) ran with full's settings or one variant's, on the same 24 placements
+    base = TrialConfig()
+    expected = {_signature("stabilized", base)}
+    expected.add(_signature("stabilized", with_setting(base, "protocol.reference_move_start", "contact")))
+    seen = {}
+    for signature, obj, seed in CALLS:
+        seen.setdefault(signature, set()).add((obj, seed))
+    expected.add(_signature("stabilized", with_setting(base, "world.tactile.cover_spread_m", 0.001)))
+    assert set(seen) == expected, set(seen) ^ expected
+    assert len(set(map(frozenset, seen.values()))) == 1
+    text = format_ablation(data)
+    assert "5. Single changes" in text and "cover_spread_1mm" in text and "force estimate / applied 2 N" in text
+    assert {p.name for p in write_ablation_plots(data, tmp_path / "plots")} == {"ablation_single_changes.png"}
+    json.dumps(data, allow_nan=False)
+    lines.clear()
+    CALLS.clear()
+    again = ablate(settings, out=tmp_path, progress=False, trial_fn=neutral_trial, echo=lines.append)
+    assert CALLS == [] and "every trial of the 3 collections is collected" in lines[0]
+    assert again["single_changes"] == data["single_changes"]
