@@ -58,26 +58,31 @@ PROJECT_POINTS_JS = """(name) => {
   }
   return out;
 }"""
+#: Has the page's camera arrived where the server put it to look at the feature space? Its position in the pad's
+#: frame (the pad stands 1 mm under the plot's centre) against the expected one, within 1 mm: camera-controls glides
+#: to a pose it is given, so the points are projected once it is there.
+CAMERA_AT_JS = """(expected) => {
+  const m = window.__viserMutable;
+  const pad = m.nodeRefFromName["/feature_space/pad"];
+  if (!pad || !m.camera) return false;
+  pad.updateWorldMatrix(true, false);
+  const p = pad.worldToLocal(m.camera.position.clone());
+  return Math.abs(p.x - expected[0]) < 1e-3 && Math.abs(p.y - expected[1]) < 1e-3 && Math.abs(p.z - expected[2]) < 1e-3;
+}"""
 #: The page's WebGL renderer, as viser's BrowserWarning reads it (its notice names a software renderer).
 RENDERER_JS = """() => { const gl = document.createElement("canvas").getContext("webgl2");
   const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
   return info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : ""; }"""
 
 
-def _close_notifications(page) -> None:
-    """Close the page's notifications, for a screenshot (they sit at the scene's bottom left, clear of the wide
-    view's tabs, but would cover the scene in the picture)."""
-    for close in page.locator("button.mantine-Notification-closeButton").all():
-        try:
-            close.click(timeout=2_000)
-        except Exception:  # noqa: BLE001 - one that closed by itself meanwhile
-            pass
+#: The guide's screenshots leave the notifications out (they sit at the scene's bottom left, clear of the wide
+#: view's tabs, but would cover the scene in the picture); they stay on the page.
+NO_NOTICES_CSS = ".mantine-Notifications-root { display: none !important; }"
 
 
 def _shot(page, name: str) -> None:
     if SHOTS:
-        _close_notifications(page)  # the notifications would cover the view
-        page.screenshot(path=str(Path(SHOTS) / name))
+        page.screenshot(path=str(Path(SHOTS) / name), style=NO_NOTICES_CSS)
 
 
 @pytest.fixture(scope="module")
@@ -267,6 +272,9 @@ def test_the_feature_space_rings_the_compared_trials_and_a_click_opens_a_point(p
     # the view minimizes itself to show the plot: the page's scene tree holds it
     page.wait_for_function("(n) => Object.keys(window.__viserSceneTree.getState()).includes(n)",
                            arg="/feature_space/pad")
+    from workbench.web.panels.inspect_space import SPACE_LOOK_OFFSET_M
+
+    page.wait_for_function(CAMERA_AT_JS, arg=[float(v) for v in SPACE_LOOK_OFFSET_M + [0.0, 0.0, 0.901]])
     page.wait_for_function("() => Object.keys(window.__viserMutable.nodePoseData).filter(n => "
                            "/^\\/feature_space\\/marks\\/\\d+\\/ring$/.test(n)).length === 2")
     clouds = _clouds(page, keys)
