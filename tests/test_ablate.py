@@ -310,6 +310,7 @@ def test_single_change_variants_run_on_the_same_placements_with_their_one_change
     assert len(set(map(frozenset, seen.values()))) == 1
     text = format_ablation(data)
     assert "5. Single changes" in text and "cover_spread_1mm" in text and "force estimate / applied 2 N" in text
+    assert data["single_changes"]["cover_spread"]["full"]["accuracy"]["all"]["mean"] == full.mean
     assert {p.name for p in write_ablation_plots(data, tmp_path / "plots")} == {"ablation_single_changes.png"}
     json.dumps(data, allow_nan=False)
     lines.clear()

@@ -93,8 +93,9 @@ class SingleChange:
         path: the dotted path of the one setting it changes (`with_setting`).
         value: the new value, from the base config's value at `path` (a function of it).
         what: what it changes, in words.
-        size: the size it is run at and why: "full" (the settings' objects and trials, 30 x 20 by default:
-            the effect it measures is a few points).
+        size: the size it is meant to run at: "full" (the settings' objects and trials, 30 x 20 by default: the
+            effect it measures is a few points); `--quick` or `--objects`/`--trials` run it smaller, and the
+            report says at what size it ran.
     """
 
     name: str
@@ -480,7 +481,8 @@ def planned_collections(settings: AblationSettings, base: Any) -> list[tuple[str
 
 def run_single_change(collector: _Collector, settings: AblationSettings, base: Any, group: str) -> dict[str, Any]:
     """Ablation (5): one single-change experiment (or the cover spread's sweep), stabilized, against `full`."""
-    full = _score(collector("full", "stabilized", base), "stabilized", settings.seed, settings.feature_sets)
+    full_df = collector("full", "stabilized", base)
+    full = _score(full_df, "stabilized", settings.seed, settings.feature_sets)
     rows = []
     for change in _single_changes(group, settings):
         config = change.config(base)
@@ -492,7 +494,7 @@ def run_single_change(collector: _Collector, settings: AblationSettings, base: A
         if group == "cover_spread":
             row["force_estimate"] = force_estimate_error(_get(config, "world.tactile"))
         rows.append(row)
-    return {"rows": rows}
+    return {"full": _variant_row(full_df, "stabilized", full, None), "rows": rows}
 
 
 def run_placement(collector: _Collector, settings: AblationSettings, base: Any) -> dict[str, Any]:

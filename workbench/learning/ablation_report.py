@@ -67,14 +67,19 @@ def format_ablation(data: Mapping[str, Any]) -> str:
             lines.append(f"{name:24}" + "".join(f"{percent_of(row.get(n)):>18}" for n in sets))
         lines.append("")
     if data.get("single_changes"):
-        lines += ["5. Single changes (stabilized, one setting changed against full, the same placements)", head]
-        for group, g in data["single_changes"].items():
+        groups = data["single_changes"]
+        lines += [f"5. Single changes (stabilized, one setting changed against full, the same placements; run at "
+                  f"{s['objects']} x {s['trials']} trials)", head]
+        r = next(iter(groups.values()))["full"]
+        lines.append(f"{'full':24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
+                     + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets) + f"{'-':>20}")
+        for group, g in groups.items():
             for r in g["rows"]:
                 lines.append(f"{r['name']:24}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
                              + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets)
                              + f"{_p(r.get('mcnemar_vs_full_all')):>20}")
-                lines.append(f"  {r['path']} = {r['value']!r} (default {r['default']!r}): {r['what']}; size "
-                             f"{r['size']}")
+                lines.append(f"  {r['path']} = {r['value']!r} (default {r['default']!r}): {r['what']}; meant "
+                             f"for size {r['size']}")
                 fe = r.get("force_estimate")
                 if fe:
                     lines.append(f"  force estimate / applied {fe['force_n']:g} N over {fe['n_points']} pad points "
