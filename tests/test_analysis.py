@@ -135,3 +135,114 @@ def test_missing_alpha_column_is_a_clear_error(tmp_path, capsys):
     df.to_parquet(tmp_path / "d.parquet")
     assert main(["analyze", str(tmp_path / "d.parquet")]) == 2
     assert "x_alpha_stabilized_rad" in capsys.readouterr().err
+
+
+def test_taus_spread_is_its_24_taxels_total_std_in_counts_and_standardized():
+    df = _dataset()
+    # taxel 3 of the thumb moves with the trial: 10, 16, 22 counts benchmark, 10, 11, 12 stabilized
+    step = {"stabilized": 1.0, "benchmark": 6.0}
+    df["tau_thumb_03_counts"] = [10.0 + step[c] * t for c, t in zip(df["condition"], df["trial"])]
+    apple = analyze(df, softness=SOFTNESS)["spread"]["objects"]["apple"]
+    assert apple["tau_total_std_counts"] == {"stabilized": pytest.approx(1.0), "benchmark": pytest.approx(6.0)}
+    assert apple["tau_total_ratio"] == pytest.approx(1 / 6)
+    from workbench.protocol.features import TAU, normalize_tau
+
+    rows = df[(df["object"] == "apple") & (df["condition"] == "benchmark")]
+    z = normalize_tau(rows[list(TAU)].to_numpy(float))
+    assert apple["tau_zscore_total_std"]["benchmark"] == pytest.approx(np.sqrt(np.var(z, axis=0, ddof=1).sum()))
+    data = analyze(df, softness=SOFTNESS)
+    # the sponge's trials 0 and 1 (its stabilized trial 2 failed): 10, 11 against 10, 16, the same ratio
+    assert data["spread"]["summary"]["tau_total"] == {"n_objects": 2, "n_below_1": 2,
+                                                      "median_ratio": pytest.approx(1 / 6)}
+    assert "tau (total, counts)            ratio < 1 for 2 of 2 objects, median ratio 0.17" in format_analysis(data)
+
+
+def _placed_dataset() -> pd.DataFrame:
+    """3 objects x 6 trials: in the benchmark the thumb's contact moves across the pad with the placement's
+    vertical offset dz (0.38 mm per mm), in the stabilized condition it moves by noise the placement does not
+    explain; along the finger it never moves."""
+    from workbench.protocol.results import PLACEMENT_COLUMNS
+
+    rng = np.random.default_rng(7)
+    rows = []
+    for obj in ("apple", "sponge", "plum"):
+        for trial in range(6):
+            # offsets within +-6 mm, angles within +-0.2 rad
+            placement = dict(zip(PLACEMENT_COLUMNS, np.concatenate([rng.uniform(-0.006, 0.006, 3),
+                                                                    rng.uniform(-0.2, 0.2, 3)])))
+            noise = rng.uniform(-1.0, 1.0)
+            for condition in ("stabilized", "benchmark"):
+                row = _row("apple", condition, trial % 3)
+                row.update(object=obj, trial=trial, status="ok", **placement)
+                row.update({c: 0.0 for c in row if c.startswith("tau_")})
+                shift = 5.0 * (1000 * placement["place_dz_m"] if condition == "benchmark" else noise)
+                # taxels 2 (+3.8 mm across) and 0 (-3.8 mm), both 10.3 mm from the joint: across = 3.8 * 2 shift / 100
+                row["tau_thumb_02_counts"], row["tau_thumb_00_counts"] = 50.0 + shift, 50.0 - shift
+                row["tau_middle_06_counts"] = 80.0
+                rows.append(row)
+    return pd.DataFrame(rows).astype({c: "string" for c in ("object", "source", "condition", "status")})
+
+
+def test_the_contact_on_the_pad_its_spread_and_the_share_the_placement_explains():
+    softness = {"apple": "hard", "sponge": "soft", "plum": "hard"}
+    data = analyze(_placed_dataset(), softness=softness)
+    pc = data["pad_contact"]
+    assert pc["n_objects"] == 3 and pc["placement_recorded"]
+    bench = pc["conditions"]["benchmark"]["thumb"]["across_mm"]
+    assert bench["placement_r2"] == pytest.approx(1.0)
+    assert bench["by_placement"]["dz_m"]["slope"] == pytest.approx(0.38)  # 0.076 mm per count x 5 counts per mm
+    assert bench["by_placement"]["dz_m"]["r2"] == pytest.approx(1.0)
+    assert max(v["r2"] for k, v in bench["by_placement"].items() if k != "dz_m") < 0.5
+    stab = pc["conditions"]["stabilized"]["thumb"]["across_mm"]
+    assert stab["placement_r2"] < 0.6 and stab["by_placement"]["dz_m"]["r2"] < 0.3
+    # the spreads by hand: the across coordinate of each of apple's trials is 0.076 * shift (mm)
+    df = _placed_dataset()
+    apple = df[(df["object"] == "apple") & (df["condition"] == "benchmark")]
+    expected = np.std(0.076 * 5.0 * 1000 * apple["place_dz_m"].to_numpy(float), ddof=1)
+    assert bench["objects"]["apple"] == pytest.approx(expected)
+    assert pc["ratio"]["thumb"]["across_mm"] == pytest.approx(np.median(
+        [stab["objects"][o] / bench["objects"][o] for o in ("apple", "plum", "sponge")]))
+    along = pc["conditions"]["benchmark"]["thumb"]["along_mm"]
+    assert along["mean_mm"] == pytest.approx(10.3) and along["within_object_std_mm"] == pytest.approx(0.0, abs=1e-9)
+    text = format_analysis(data)
+    assert "benchmark   thumb   across  mean" in text and "placement explains 100 % (alone: dz_m 100 %" in text
+
+
+def test_the_sensing_counters_in_the_analysis_and_the_evaluation(tmp_path):
+    from conftest import write_dataset
+
+    from workbench.data.schema import read_dataset
+    from workbench.learning.experiments import evaluate
+
+    df = _dataset()
+    df["x_tactile_fallbacks"] = [3.0 if o == "sponge" else 0.0 for o in df["object"]]
+    df["x_no_contact_reads"] = 0.0
+    df["x_made_up_geometry"] = 0.0
+    df.loc[(df["object"] == "sponge") & (df["trial"] == 1), ["x_no_contact_reads", "x_made_up_geometry"]] = [4.0, 1.0]
+    df.loc[(df["object"] == "sponge") & (df["condition"] == "stabilized") & (df["trial"] == 2),
+           "x_made_up_geometry"] = 1.0  # the dropped trial
+    counters = analyze(df, softness=SOFTNESS)["counters"]
+    assert counters["per_condition"]["stabilized"] == {
+        "n_trials": 6, "n_uncounted": 0, "tactile_fallbacks": 9, "no_contact_reads": 4,
+        "n_trials_with_tactile_fallbacks": 3, "n_trials_with_no_contact_reads": 1, "n_marked": 2, "n_marked_ok": 1}
+    assert counters["per_condition"]["benchmark"]["n_marked"] == 1
+    assert counters["most"] == {"tactile_fallbacks": [["sponge", 18]], "no_contact_reads": [["sponge", 8]],
+                                "made_up_geometry": [["sponge", 3]]}
+    assert counters["marked"] == [["sponge", "stabilized", 1], ["sponge", "stabilized", 2],
+                                  ["sponge", "benchmark", 1]]
+    text = format_analysis(analyze(df, softness=SOFTNESS))
+    assert ("stabilized: 9 fallback reads in 3 of 6 trials, 4 no-contact reads in 1; 2 trials decided on made-up "
+            "geometry (1 of them ok)") in text
+    assert "marked trials (object/condition/trial): sponge/stabilized/1, sponge/stabilized/2, sponge/benchmark/1" in text
+    # a dataset collected before the counters says so instead of reporting zeros
+    assert analyze(_dataset(), softness=SOFTNESS)["counters"] == {
+        "recorded": False, "missing": ["x_tactile_fallbacks", "x_no_contact_reads", "x_made_up_geometry"]}
+    # the evaluation reports the same block
+    table = read_dataset(write_dataset(tmp_path / "d.parquet"))
+    table["x_tactile_fallbacks"], table["x_no_contact_reads"] = 1.0, 0.0
+    table["x_made_up_geometry"] = [1.0 if (o, t) == ("apple", 0) else 0.0 for o, t in zip(table["object"], table["trial"])]
+    report = evaluate(table, curve_repeats=0, feature_sets=["all"])
+    out = report.to_dict()["counters"]
+    assert out["per_condition"]["benchmark"]["tactile_fallbacks"] == len(table) // 2
+    assert out["marked"] == [["apple", "stabilized", 0], ["apple", "benchmark", 0]]
+    assert "1 trials decided on made-up geometry (1 of them ok)" in report.to_text()

@@ -10,8 +10,9 @@ import pytest
 from workbench.commands.cli import main
 from workbench.core.errors import ConfigError, UnknownObjectError
 from workbench.protocol.features import ENCODER_CHANNELS, FEATURE_COLUMNS, THETA_WRAP
-from workbench.protocol.trial import ProtocolConfig, TrialConfig, WrapStop, run_trial
+from workbench.protocol.trial import ProtocolConfig, ScriptedProtocol, TrialConfig, WrapStop, run_trial
 from workbench.protocol.results import PHASES
+from workbench.sim.env import HandEnv
 from workbench.sim.world import World, WorldConfig
 
 
@@ -130,6 +131,62 @@ def test_the_stable_grasp_models_hash_is_one_digest_in_the_manifest_and_in_every
     assert provenance(gone)["stable_grasp_model_sha256"] == "missing"
 
 
+@pytest.mark.slow
+def test_the_sensing_counters_count_fallback_patches_and_pad_centre_reads_and_mark_what_steered(monkeypatch):
+    import workbench.sim.tactile as tactile_module
+    from workbench.sim.tactile import Fingertip
+
+    plain = run_trial("golf_ball", "benchmark", 0)
+    assert plain.ok
+    assert {k: plain.extras[k] for k in ("tactile_fallbacks", "no_contact_reads", "made_up_geometry")} == \
+        {"tactile_fallbacks": 0.0, "no_contact_reads": 0.0, "made_up_geometry": 0.0}
+    row = plain.to_row()
+    assert row["x_tactile_fallbacks"] == 0.0 and row["x_made_up_geometry"] == 0.0
+
+    # an object the fingertips have no geometry of: every touch goes on the fallback patch; an unrecorded trial
+    # reads only the fingertips it decides on, so the counter equals the patch's calls
+    calls = []
+    original_patch = tactile_module.fallback_loads
+    monkeypatch.setattr(tactile_module, "fallback_loads", lambda *a, **k: calls.append(1) or original_patch(*a, **k))
+    original_add = World.add_object
+
+    def add_without_geometry(self, spec, **kwargs):
+        body = original_add(self, spec, **kwargs)
+        del self.object_geometry[body]
+        return body
+
+    monkeypatch.setattr(World, "add_object", add_without_geometry)
+    blind = run_trial("golf_ball", "benchmark", 0)
+    assert len(calls) > 0 and blind.extras["tactile_fallbacks"] == len(calls)
+    monkeypatch.setattr(World, "add_object", original_add)
+
+    # the thumb reads nothing for 0.1 s after the stabilization: five pad-centre reads, and with the object-position
+    # controller on, their alpha_o steered the grip; with it off, the same reads are counted but steer nothing
+    t0 = plain.phase_end_s["stabilize"] + 0.1
+    original_read = Fingertip.read
+
+    for high_level, steered in ((True, 1.0), (False, 0.0)):
+        config = TrialConfig(protocol=ProtocolConfig(high_level=high_level))
+        env = HandEnv(config.env)  # a first episode keeps the env's fingertips: the thumb's is this one
+        thumb, blanked = env.world.fingertips["thumb"], []
+
+        def read(self, other_body=None, rng=None):
+            counts = original_read(self, other_body, rng)
+            if self is thumb and t0 <= self.clock() < t0 + 0.1 - 1e-9:
+                blanked.append(self.clock())
+                return np.zeros_like(counts)
+            return counts
+
+        monkeypatch.setattr(Fingertip, "read", read)
+        result = run_trial("golf_ball", "benchmark", 0, config=config, env=env)
+        env.close()
+        monkeypatch.setattr(Fingertip, "read", original_read)
+        assert len(blanked) == 5, blanked
+        assert result.extras["no_contact_reads"] == 5.0
+        assert result.extras["made_up_geometry"] == steered
+        assert result.extras["tactile_fallbacks"] == 0.0
+
+
 def test_bad_arguments_raise_clear_errors():
     with pytest.raises(UnknownObjectError, match="unknown object 'tenis_ball'; known: apple"):
         run_trial("tenis_ball", "stabilized", 0)
@@ -209,12 +266,49 @@ def test_ablation_switches_are_validated():
 
 
 @pytest.mark.slow
-def test_features_do_not_depend_on_recording_or_on_solver_contact_forces(stab_trial, monkeypatch):
+def test_features_do_not_depend_on_recording_or_on_any_ground_truth_the_trial_reads(stab_trial, monkeypatch):
     # stab_trial was recorded (every fingertip read for the series); an unrecorded run must draw the same noise.
-    # The robot never decides on the solver's contact forces: making them absurd changes no feature.
-    monkeypatch.setattr(World, "contact_force_n", lambda self, links: 1e9)
+    # The trial reads ground truth only to label its status and for recordings (docs/method.md, "What the robot
+    # reads"): the object's position for the drop and stillness checks, its recent positions, `info()` (the wrap
+    # fingers' true contact), and through the steps the object's pose and speed (PhysicsDiverged). Every one of
+    # them returns garbage here from the end of the operator's presentation on (the operator sees the object), the
+    # same at every call so that no check fires: no feature may change. The calls are counted, so the patches are
+    # known to sit on the path the trial takes.
+    from workbench.sim.env import HandEnv
+
+    far = np.array([1e3, -1e3, 1e3])
+    calls = {}
+
+    def fake(name, value):
+        def read(self, *args, **kwargs):
+            calls[name] = calls.get(name, 0) + 1
+            return value
+        return read
+
+    garbage = {(HandEnv, "object_position_m"): far, (HandEnv, "recent_object_positions_m"): [far] * 20,
+               (HandEnv, "info"): {"object_position_m": far, "contact_force_n": {f: 1e9 for f in
+                                   ("thumb", "index", "middle", "ring", "little")}},
+               (HandEnv, "gap_m"): 1e3,
+               (World, "object_pose"): (far, (0.5, 0.5, 0.5, 0.5)), (World, "object_velocity"): (far * 0, far * 0),
+               (World, "contact_force_n"): 1e9}
+    present = ScriptedProtocol.present
+
+    def present_then_garbage(self, object_key, seed):  # the operator's presentation sees the object (it may)
+        present(self, object_key, seed)
+        for (owner, name), value in garbage.items():
+            monkeypatch.setattr(owner, name, fake(name, value))
+
+    monkeypatch.setattr(ScriptedProtocol, "present", present_then_garbage)
     plain = run_trial("tennis_ball", "stabilized", 3)
+    assert plain.ok, plain.message
     np.testing.assert_array_equal(plain.feature_vector(), stab_trial.feature_vector())
+    # the hold checks read the position at every tick, the stillness check the recent ones, the wrap info(),
+    # every step the object's pose and speed
+    assert min(calls.get(n, 0) for n in ("object_position_m", "recent_object_positions_m", "object_pose",
+                                          "object_velocity", "info")) >= 1, calls
+    assert calls["object_position_m"] > 100 and calls["object_pose"] > 100, calls
+    # the recording-only extra does see the garbage: the patch is in force where ground truth is read
+    assert plain.extras["wrap_contact_index"] == 1.0
 
 
 @pytest.mark.slow

@@ -3,10 +3,14 @@
 Every figure the README and docs quote about *why* the conditions differ comes from here:
 
 - spread: per object, the standard deviation (ddof=1) across trials of the object position alpha_o at the end of
-  the stabilization (`x_alpha_stabilized_rad`) and of each Theta_grasp^init channel, in both conditions, on the
-  trial indices ok in both (the same operator placements); the ratio stabilized / benchmark (below 1: the
+  the stabilization (`x_alpha_stabilized_rad`), of each Theta_grasp^init channel and of tau, in both conditions,
+  on the trial indices ok in both (the same operator placements); the ratio stabilized / benchmark (below 1: the
   stable-grasp model narrows the spread), how many objects have a ratio below 1 and the median ratio. The
-  Theta_grasp^init summary uses the total spread sqrt(sum of the 6 channel variances) (deg).
+  Theta_grasp^init summary uses the total spread sqrt(sum of the 6 channel variances) (deg), tau's the same over
+  its 24 taxels, in counts and standardized within each trial (the pattern the learning sees).
+- pad contact: where on each pinch fingertip's pad the contact lands after the squeeze (the taxel centroid
+  along and across the finger) and how much of its spread the operator's placement explains
+  (`workbench.learning.pad_contact`).
 - squeeze: the deflection of the thumb and middle proximal joints from Theta_grasp^init to Theta_grasp^fin
   (deg), per object and by softness class (the mean over the class's objects of their mean deflection, so an
   object with many ok trials does not weigh more); "pinch" is the sum of the two joints' deflections.
@@ -21,6 +25,8 @@ Every figure the README and docs quote about *why* the conditions differ comes f
   singular values of the centred (n_trials, 9) matrix whose share of the total variance (s_k^2 / sum s^2) is at
   least `rank_variance_fraction`. The wrap motors are 2 (index proximal, ring+little) plus a distal coupling, so
   9 channels carry fewer independent values.
+- counters: the sensing counters per condition (`workbench.learning.counters`): fallback patches and pad-centre
+  stand-ins among the reads the controller used, and the trials that decided on made-up geometry.
 
 `workbench analyze DATASET [--json PATH] [--out DIR]` (`workbench.commands.analyze`) prints the report; `--out`
 writes `analysis.txt`, `analysis.json` and the plots into DIR. docs/experiments.md ("Mechanism") describes every key. The report's text
@@ -37,7 +43,9 @@ import numpy as np
 import pandas as pd
 
 from workbench.core.errors import ConfigError, DatasetError
-from workbench.protocol.features import THETA_GRASP_INIT, THETA_WRAP, TAU
+from workbench.learning.counters import sensing_counters
+from workbench.learning.pad_contact import pad_contact
+from workbench.protocol.features import THETA_GRASP_INIT, THETA_WRAP, TAU, normalize_tau
 from workbench.objects.spec import SOFTNESS_ORDER
 from workbench.protocol.results import CONDITIONS
 
@@ -84,6 +92,11 @@ def _ratio(stabilized: float, benchmark: float) -> float:
     return float(stabilized / benchmark) if benchmark > 0 else float("nan")
 
 
+def _total_std(values: np.ndarray) -> float:
+    """sqrt(sum of the columns' variances (ddof=1)) of (n_trials, n_channels) values: the total spread."""
+    return float(np.sqrt(np.sum(np.var(values, axis=0, ddof=1))))
+
+
 def _summary(ratios: list[float]) -> dict[str, Any]:
     finite = np.array([r for r in ratios if np.isfinite(r)])
     return {
@@ -94,7 +107,7 @@ def _summary(ratios: list[float]) -> dict[str, Any]:
 
 
 def spread(df: pd.DataFrame, settings: AnalysisSettings = AnalysisSettings()) -> dict[str, Any]:
-    """Spread of alpha_o and Theta_grasp^init per object, both conditions on the same trial indices.
+    """Spread of alpha_o, Theta_grasp^init and tau per object, both conditions on the same trial indices.
 
     Args:
         df: the dataset (one row per trial); needs `x_alpha_stabilized_rad`.
@@ -103,9 +116,12 @@ def spread(df: pd.DataFrame, settings: AnalysisSettings = AnalysisSettings()) ->
     Returns:
         {"objects": {object: {"n_paired", "alpha_std_rad": {condition: std}, "alpha_ratio",
         "theta_init_std_deg": {condition: {channel: std}}, "theta_init_ratio": {channel: ratio},
-        "theta_init_total_std_deg": {condition: std}, "theta_init_total_ratio"}}, "summary": {"alpha",
-        "theta_init_total", "theta_init_<channel>": {"n_objects", "n_below_1", "median_ratio"}}, "left_out":
-        {object: n_paired}}. Ratios are stabilized / benchmark (NaN when the benchmark's spread is 0).
+        "theta_init_total_std_deg": {condition: std}, "theta_init_total_ratio", "tau_total_std_counts":
+        {condition: std}, "tau_total_ratio", "tau_zscore_total_std": {condition: std}, "tau_zscore_total_ratio"}},
+        "summary": {"alpha", "theta_init_total", "tau_total", "tau_zscore_total", "theta_init_<channel>":
+        {"n_objects", "n_below_1", "median_ratio"}}, "left_out": {object: n_paired}}. Ratios are stabilized /
+        benchmark (NaN when the benchmark's spread is 0). tau's total spread is over its 24 taxels, in counts
+        and standardized within each trial as the learning sees it (`normalize_tau`).
     """
     ok = df[df["status"] == "ok"]
     objects: dict[str, Any] = {}
@@ -120,6 +136,9 @@ def spread(df: pd.DataFrame, settings: AnalysisSettings = AnalysisSettings()) ->
         alpha = {c: float(rows[c].loc[paired, ALPHA_COLUMN].std(ddof=1)) for c in CONDITIONS}
         theta = {c: rows[c].loc[paired, list(THETA_GRASP_INIT)].std(ddof=1).to_numpy(float) for c in CONDITIONS}
         total = {c: float(np.sqrt(np.sum(theta[c] ** 2))) for c in CONDITIONS}
+        tau = {c: rows[c].loc[paired, list(TAU)].to_numpy(float) for c in CONDITIONS}
+        tau_total = {c: _total_std(tau[c]) for c in CONDITIONS}
+        tau_pattern = {c: _total_std(normalize_tau(tau[c])) for c in CONDITIONS}
         objects[str(obj)] = {
             "n_paired": len(paired),
             "alpha_std_rad": alpha,
@@ -129,10 +148,16 @@ def spread(df: pd.DataFrame, settings: AnalysisSettings = AnalysisSettings()) ->
                                                                        theta["benchmark"])},
             "theta_init_total_std_deg": total,
             "theta_init_total_ratio": _ratio(total["stabilized"], total["benchmark"]),
+            "tau_total_std_counts": tau_total,
+            "tau_total_ratio": _ratio(tau_total["stabilized"], tau_total["benchmark"]),
+            "tau_zscore_total_std": tau_pattern,
+            "tau_zscore_total_ratio": _ratio(tau_pattern["stabilized"], tau_pattern["benchmark"]),
         }
     summary = {
         "alpha": _summary([o["alpha_ratio"] for o in objects.values()]),
         "theta_init_total": _summary([o["theta_init_total_ratio"] for o in objects.values()]),
+        "tau_total": _summary([o["tau_total_ratio"] for o in objects.values()]),
+        "tau_zscore_total": _summary([o["tau_zscore_total_ratio"] for o in objects.values()]),
     }
     for ch in channels:
         summary[f"theta_init_{ch}"] = _summary([o["theta_init_ratio"][ch] for o in objects.values()])
@@ -294,7 +319,8 @@ def analyze(df: pd.DataFrame, *, softness: Mapping[str, str] | None = None,
         settings: thresholds.
 
     Returns:
-        {"spread", "squeeze", "taxels", "outcomes", "wrap_rank", "settings", "n_trials", "n_objects",
+        {"spread", "pad_contact" (`workbench.learning.pad_contact.pad_contact`), "squeeze", "taxels", "outcomes", "wrap_rank", "counters"
+        (`workbench.learning.counters.sensing_counters`), "settings", "n_trials", "n_objects",
         "provenance" (`workbench.learning.provenance.report_provenance` of the dataset's manifest)}.
 
     Raises:
@@ -326,10 +352,12 @@ def analyze(df: pd.DataFrame, *, softness: Mapping[str, str] | None = None,
         "n_trials": int(len(df)),
         "n_objects": len(objects),
         "spread": spread(df, settings),
+        "pad_contact": pad_contact(df),
         "squeeze": squeeze(df, softness),
         "taxels": taxels(df, settings),
         "outcomes": outcomes(df),
         "wrap_rank": wrap_rank(df, settings),
+        "counters": sensing_counters(df),
         "settings": asdict(settings),
         "provenance": provenance,
     })

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from workbench.core.formatting import number
+from workbench.learning.counters import format_counters
 from workbench.learning.provenance import format_provenance
 from workbench.objects.spec import SOFTNESS_ORDER
 from workbench.protocol.results import CONDITIONS
@@ -29,7 +30,10 @@ def format_analysis(data: Mapping[str, Any]) -> str:
     sp = data["spread"]
     summ = sp["summary"]
     lines.append("Spread across trials, stabilized / benchmark std on the trial indices ok in both conditions")
-    for key, label in (("alpha", "alpha_o at end of stabilize"), ("theta_init_total", "Theta_grasp_init (total)")):
+    for key, label in (("alpha", "alpha_o at end of stabilize"), ("theta_init_total", "Theta_grasp_init (total)"),
+                       ("tau_total", "tau (total, counts)"), ("tau_zscore_total", "tau (standardized per trial)")):
+        if key not in summ:  # an analysis written before tau's spread was reported
+            continue
         s = summ[key]
         lines.append(f"  {label:30} ratio < 1 for {s['n_below_1']}"
                      f" of {s['n_objects']} objects, median ratio {number(s['median_ratio'], '.2f')}")
@@ -38,16 +42,22 @@ def format_analysis(data: Mapping[str, Any]) -> str:
         f"{c} {number(summ['theta_init_' + c]['median_ratio'], '.2f')} ({summ['theta_init_' + c]['n_below_1']})"
         for c in chans))
     lines.append(f"  {'object':18}{'paired':>7}{'alpha std stab':>16}{'bench':>8}{'ratio':>7}"
-                 f"{'Th_init std stab':>18}{'bench':>8}{'ratio':>7}")
+                 f"{'Th_init std stab':>18}{'bench':>8}{'ratio':>7}{'tau std stab':>14}{'bench':>8}{'ratio':>7}")
     for obj, o in sp["objects"].items():
+        tau = o.get("tau_total_std_counts", {})
         lines.append(f"  {obj:18}{o['n_paired']:>7}{number(o['alpha_std_rad']['stabilized'], '.4f'):>16}"
                      f"{number(o['alpha_std_rad']['benchmark'], '.4f'):>8}{number(o['alpha_ratio'], '.2f'):>7}"
                      f"{number(o['theta_init_total_std_deg']['stabilized'], '.2f'):>18}"
                      f"{number(o['theta_init_total_std_deg']['benchmark'], '.2f'):>8}"
-                     f"{number(o['theta_init_total_ratio'], '.2f'):>7}")
+                     f"{number(o['theta_init_total_ratio'], '.2f'):>7}"
+                     f"{number(tau.get('stabilized', float('nan')), '.1f'):>14}"
+                     f"{number(tau.get('benchmark', float('nan')), '.1f'):>8}"
+                     f"{number(o.get('tau_total_ratio', float('nan')), '.2f'):>7}")
     if sp["left_out"]:
         lines.append("  left out (fewer paired ok trials than needed): "
                      + ", ".join(f"{o} ({k})" for o, k in sp["left_out"].items()))
+    if "pad_contact" in data:
+        lines += ["", *format_pad_contact(data["pad_contact"])]
     lines += ["", "Squeeze deflection, Theta_grasp_fin - Theta_grasp_init (deg), mean over each class's objects"]
     for condition, sq in data["squeeze"].items():
         for cls, c in sq["classes"].items():
@@ -89,8 +99,42 @@ def format_analysis(data: Mapping[str, Any]) -> str:
     lines += ["", f"Theta_wrap effective rank (stabilized ok trials, {wr['n_trials']}): {wr['effective_rank']} of 9 "
               f"singular values carry >= {100 * wr['threshold']:g} % of the variance; shares "
               + ", ".join(f"{100 * v:.1f}" for v in wr["variance_fractions"]) + " %"]
+    lines += ["", *format_counters(data.get("counters"))]
     lines += ["", *format_provenance(data.get("provenance"))]
     return "\n".join(lines)
+
+
+def _finite(value: Any) -> bool:
+    """A number that is not NaN (the JSON form writes NaN as null)."""
+    return value is not None and bool(np.isfinite(value))
+
+
+def format_pad_contact(pc: Mapping[str, Any]) -> list[str]:
+    """Text lines of `workbench.learning.pad_contact.pad_contact`'s result."""
+    lines = [f"Contact on the pad after the squeeze (taxel centroid, mm; {pc['n_objects']} objects, the trial "
+             "indices ok in both conditions): within-object std (median over objects), and the share of it the "
+             "operator's placement explains (all six values; the two that explain most alone)"]
+    if not pc["conditions"]:
+        return lines + ["  no object with enough paired ok trials"]
+    for condition, by_finger in pc["conditions"].items():
+        for finger, by_coord in by_finger.items():
+            for name, c in by_coord.items():
+                best = sorted(((v["r2"], k) for k, v in c["by_placement"].items() if _finite(v["r2"])),
+                              reverse=True)[:2]
+                alone = ", ".join(f"{k} {100 * r:.0f} %" for r, k in best) or "-"
+                share = f"{100 * c['placement_r2']:.0f} %" if _finite(c["placement_r2"]) else "-"
+                lines.append(f"  {condition:11} {finger:7} {name.removesuffix('_mm'):7} mean "
+                             f"{number(c['mean_mm'], '.1f'):>5}, std {number(c['within_object_std_mm'], '.2f'):>5}; "
+                             f"placement explains {share:>5} (alone: {alone})")
+    lines.append("  spread ratio stabilized / benchmark (median over objects): " + "; ".join(
+        f"{finger} {name.removesuffix('_mm')} {number(r, '.2f')}"
+        for finger, by in pc["ratio"].items() for name, r in by.items()))
+    if not pc.get("placement_recorded", True):
+        lines.append("  (the table has no placement columns: the placement's shares are not computed)")
+    if pc["objects_left_out"]:
+        lines.append("  left out (fewer paired ok trials than needed): "
+                     + ", ".join(f"{o} ({k})" for o, k in pc["objects_left_out"].items()))
+    return lines
 
 
 def write_analysis_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> list[Path]:

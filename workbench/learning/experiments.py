@@ -11,6 +11,8 @@
 - Every out-of-fold prediction of Table I with its trial id, fold and 5 best-scoring objects (`predictions`).
 - The confusions the paper names and whether the feature it credits separates them here
   (`paper_confusions`, `workbench.learning.paper_confusions`).
+- The sensing counters (`counters`, `workbench.learning.counters`): the fallback patches and pad-centre stand-ins
+  among the reads the trials decided on, and the trials marked for deciding on made-up geometry.
 - Accuracy versus the number of training trials per object (3..15, 5 test trials per object), repeated random
   splits, all features, on the objects with enough ok trials in every condition (their count is reported).
 
@@ -42,6 +44,7 @@ from workbench.learning.crossval import (
     prepare_conditions,
 )
 from workbench.core.errors import ConfigError, DatasetError
+from workbench.learning.counters import format_counters, sensing_counters
 from workbench.learning.paper_confusions import format_paper_confusions, paper_confusions
 from workbench.learning.provenance import format_provenance, report_provenance
 from workbench.protocol.features import FEATURE_SET_LABELS, FEATURE_SETS, THETA_WRAP
@@ -160,6 +163,8 @@ class EvaluationReport:
         warnings: what was skipped or left out, one sentence each.
         timings_s: wall time of each stage (s).
         provenance: where the numbers came from (`workbench.learning.provenance.report_provenance`).
+        counters: the dataset's sensing counters (`workbench.learning.counters.sensing_counters`): what the
+            trials decided on that the sensors did not measure.
     """
 
     settings: EvaluationSettings
@@ -173,6 +178,7 @@ class EvaluationReport:
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
+    counters: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able summary; keys documented in docs/experiments.md. Only "timings" and "provenance" (the commit,
@@ -196,6 +202,7 @@ class EvaluationReport:
         out["predictions"] = self.predictions()
         out["paper_confusions"] = paper_confusions(out["predictions"], labels=self.labels)
         out["excluded"] = self.excluded
+        out["counters"] = dict(self.counters)
         out["warnings"] = list(self.warnings)
         out["labels"] = list(self.labels)
         out["sources"] = dict(self.sources)
@@ -288,6 +295,7 @@ class EvaluationReport:
             lines.append(f"  {condition}: {total}" + (f" ({detail})" if detail else ""))
         for w in self.warnings:
             lines.append(f"warning: {w}")
+        lines += ["", *format_counters(self.counters)]
         lines += ["", *format_provenance(self.provenance)]
         lines.append("")
         lines.append("time: " + ", ".join(f"{k} {v:.1f} s" for k, v in self.timings_s.items()))
@@ -379,5 +387,5 @@ def evaluate(
     return EvaluationReport(
         settings=settings, labels=labels, sources=sources, table_i=table_i, table_ii=table_ii,
         comparison=comparison, curve=curve, excluded=excluded, warnings=notes, timings_s=timings,
-        provenance=provenance,
+        provenance=provenance, counters=sensing_counters(df),
     )

@@ -88,7 +88,8 @@ class ScriptedProtocol:
         stop_after: end the protocol after this phase (e.g. "stabilize").
 
     Attributes (after `run`): phase, phase_end (phase -> end time, s), features, extras, rows, placement,
-    alpha_target (rad), f_ref (finger -> N), grasp_centre (m), hold (the trial's `HoldCheck`).
+    alpha_target (rad), f_ref (finger -> N), grasp_centre (m), hold (the trial's `HoldCheck`), counts (the
+    sensing counters, `counters()`).
     """
 
     def __init__(self, env: HandEnv, condition: str, *, config: TrialConfig | None = None,
@@ -127,6 +128,26 @@ class ScriptedProtocol:
         self.alpha_ref = math.nan
         self.grip_ref = 0.0
         self.hold = HoldCheck(self.env, self.pc, self.dt_ctrl)
+        # the sensing counters (`counters`): fallback patches and pad-centre stand-ins among the reads decided on
+        self.counts = {"tactile_fallbacks": 0, "no_contact_reads": 0}
+        self.made_up_geometry = False
+        self._pinched = False  # both fingertips have touched: from here on alpha_o and d come from their reads
+
+    def counters(self) -> dict[str, float]:
+        """How much of what the trial decided on the sensors did not measure (the dataset's `x_tactile_fallbacks`,
+        `x_no_contact_reads`, `x_made_up_geometry`; docs/dataset.md).
+
+        Returns:
+            {"tactile_fallbacks": reads of a fingertip the controller used whose force went on the fallback patch
+            (the solver reported force where the geometry found no intrusion; `workbench.sim.tactile`, step 3),
+            "no_contact_reads": reads of the thumb or the middle fingertip after both first touched that summed to
+            0 counts, so that the pad centre stood in for the contact point (`HandEnv._contact_point`),
+            "made_up_geometry": 1.0 if such a pad-centre alpha_o or d steered the hand (the object-position
+            controller, or the targets set at contact), else 0.0}.
+        """
+        return {"tactile_fallbacks": float(self.counts["tactile_fallbacks"]),
+                "no_contact_reads": float(self.counts["no_contact_reads"]),
+                "made_up_geometry": float(self.made_up_geometry)}
 
     @property
     def hand(self):
@@ -139,10 +160,19 @@ class ScriptedProtocol:
         # the controllers need thumb and middle, the wrap also index, ring and little; the others only for a
         # recorded or watched trial, from their own noise streams
         control = PINCH_FINGERS + (WRAP_FINGERS if self.phase == "wrap" else ())
+        fingertips = self.env.world.fingertips
+        # the control reads come first in `observe`; the watched ones only read the other fingertips
+        before = [fingertips[f].fallbacks for f in control]
         obs = self.env.observe(control, watched=self.record or self.on_tick is not None)
+        self.counts["tactile_fallbacks"] += sum(fingertips[f].fallbacks - n for f, n in zip(control, before))
+        # a fingertip read with no counts: its contact point is the pad centre (`HandEnv._contact_point`)
+        pad_centre = tuple(f for f in PINCH_FINGERS if not obs.taxels_counts[f].sum() > 0)
+        if self._pinched:
+            self.counts["no_contact_reads"] += len(pad_centre)
         return {"taxels": obs.taxels_counts, "force": obs.force_n, "enc": obs.encoders_deg,
                 "contact": dict(zip(PINCH_FINGERS, obs.contact_m)), "alpha": obs.object_position_rad,
-                "d": obs.pinch_width_m, "motors": dict(zip(MOTORS, obs.motor_positions_rad.tolist()))}
+                "d": obs.pinch_width_m, "motors": dict(zip(MOTORS, obs.motor_positions_rad.tolist())),
+                "pad_centre": pad_centre}
 
     def command(self, motor: str, value: float) -> None:
         """Latch one motor's command (duty cycle or angle, `HandEnv.command`)."""
@@ -191,6 +221,7 @@ class ScriptedProtocol:
             self.alpha_ref, self.grip_ref = alpha_ref, grip
             return
         if self.pc.high_level:
+            self.made_up_geometry |= bool(s["pad_centre"])  # alpha_o of a pad centre steers the grip
             f_th, f_mid = self.grip_ctl.step(alpha_ref, s["alpha"], grip, self.dt_ctrl)
         else:  # ablation: fixed set-points
             f_th = f_mid = grip
@@ -277,6 +308,8 @@ class ScriptedProtocol:
         # contact: the operator lets go once the grip closes (release_after_s into stabilize)
         self.hold.grasp_centre = w.object_position_m()
         alpha_contact, d_contact = s["alpha"], s["d"]
+        self._pinched = True
+        self.made_up_geometry |= bool(s["pad_centre"])  # the targets are set from this read's alpha_o and d
         motors = self.env.motor_positions()
         theta_np_contact = {m: motors[m] for m in OUTPUT_MOTORS}
         self.extras.update({"alpha_contact_rad": alpha_contact, "d_contact_m": d_contact})
@@ -486,6 +519,6 @@ def run_trial(object_key: str, condition: str, seed: int, *, config: TrialConfig
         features=dict(trial.features) if status == "ok" else {},
         placement=placement.as_dict() if placement is not None else {},
         phase_end_s=dict(trial.phase_end), wall_time_s=time.perf_counter() - wall0, sim_time_s=sim_time,
-        step_time_s=step_time, extras=dict(trial.extras),
+        step_time_s=step_time, extras={**trial.extras, **trial.counters()},
         series=pd.DataFrame(trial.rows) if record_series else None,
     )

@@ -166,6 +166,9 @@ class Fingertip:
         self._geo = sensor_geometry(config)
         self._spacing_m = config.sample_spacing_m
         self._gain = config.gain_counts_per_n
+        #: how many times a body was felt through the fallback patch (force without geometric intrusion) since
+        #: this fingertip was built, over all its reads: a count only, it changes no response
+        self.fallbacks = 0
 
     def contacts(self, other_body: int | None = None) -> dict[int, list]:
         """PyBullet contact points of the link that carry force, per body (other_body only, if given)."""
@@ -211,6 +214,7 @@ class Fingertip:
                 forces = np.array([c[9] for c in cps])
                 point = ((pts_w - origin) @ (rot_lw @ TAXEL_TO_LINK)).T @ forces / force
                 loads = fallback_loads(point, max(-c[8] for c in cps), force, cfg)
+                self.fallbacks += 1
                 out += responses_from_loads(loads, cfg)
             else:
                 idx, loads = sparse
