@@ -7,7 +7,7 @@ tier (all the logic), and CI runs the whole suite.
 
 `--browser-rounds N` runs the browser tier (the tests marked `browser`) N times in one pytest run: round 1 where
 the tests are, rounds 2..N after every other test, each round the whole tier in its usual order, the ids carrying
-the round (`test_x[round-2]`). Its module fixtures are set up again in each round.
+the round (`test_x[round-2]`). Every fixture is torn down at the end of a round and set up again in the next.
 """
 
 from __future__ import annotations
@@ -54,14 +54,27 @@ def pytest_generate_tests(metafunc):
         metafunc.parametrize(BROWSER_ROUND, range(1, rounds + 1), ids=[f"round-{r}" for r in range(1, rounds + 1)])
 
 
+def _round(item) -> int:
+    callspec = getattr(item, "callspec", None)
+    return callspec.params.get(BROWSER_ROUND, 1) if callspec is not None else 1
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_protocol(item, nextitem):
+    """The last test of a round tears every fixture down (as the session's last test does), so that the next
+    round's module fixtures (a server, a page) start afresh rather than from the state the round left them in."""
+    if nextitem is not None and _round(item) != _round(nextitem):
+        return item.ihook.pytest_runtest_protocol(item=item, nextitem=None)
+    return None
+
+
 @pytest.hookimpl(trylast=True)  # after pytest's own ordering (fixtures' scopes), which it then keeps per round
 def pytest_collection_modifyitems(config, items):
     if _browser_rounds(config) == 1:
         return
     first, later = [], {}
     for item in items:
-        callspec = getattr(item, "callspec", None)
-        r = callspec.params.get(BROWSER_ROUND, 1) if callspec is not None else 1
+        r = _round(item)
         (first.append(item) if r == 1 else later.setdefault(r, []).append(item))
     items[:] = first + [item for r in sorted(later) for item in later[r]]
 

@@ -75,7 +75,7 @@ RENDERER_JS = """() => { const gl = document.createElement("canvas").getContext(
   return info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : ""; }"""
 
 
-#: The guide's screenshots leave the notifications out (they sit at the scene's bottom left, clear of the wide
+#: The guide's screenshots leave the notifications out (they sit at the page's bottom right, clear of the wide
 #: view's tabs, but would cover the scene in the picture); they stay on the page.
 NO_NOTICES_CSS = ".mantine-Notifications-root { display: none !important; }"
 
@@ -183,7 +183,7 @@ def test_the_wide_view_shows_the_tables_and_a_cell_opens_a_trial_equal_to_its_ro
 
 def test_notifications_leave_the_wide_views_tabs_free(page):
     """viser's notifications (its persistent "Software WebGL rendering detected" on a machine without a GPU, as
-    this headless Chromium with --disable-gpu is) sit at the scene's bottom left, clear of the wide view."""
+    this headless Chromium with --disable-gpu is) sit at the page's bottom right, clear of the wide view's tabs."""
     page.get_by_role("tab", name="Confusions").click()
     renderer = page.evaluate(RENDERER_JS).lower()
     software = any(name in renderer for name in ("swiftshader", "llvmpipe", "softpipe", "software"))

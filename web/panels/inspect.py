@@ -18,8 +18,8 @@ width its tables need, with four tabs:
   opens its trial (the nearest point of the click, within `PICK_RADIUS_M`).
 
 viser shows its notifications at the scene's top left, where the wide view's tab bar is; `NOTICES_AT_BOTTOM_JS`
-moves them to the bottom left, under the wide view (its persistent "Software WebGL rendering detected" notice, on
-a machine without a GPU, would otherwise hide the tabs until closed).
+moves them to the page's bottom right, over the right-hand panel's last plot (its persistent "Software WebGL
+rendering detected" notice, on a machine without a GPU, would otherwise hide the tabs until closed).
 
 One module per tab (`inspect_confusions`, `inspect_reopen`, `inspect_compare`, `inspect_space`), each a mixin
 with its tab's controls and callbacks; this one builds the panel and its tabs. The logic is
@@ -42,17 +42,21 @@ from workbench.web.panels.inspect_reopen import ReopenTab
 from workbench.web.panels.inspect_space import FeatureSpaceTab
 
 #: The wide panel's size (CSS pixels): readable at 1280 x 800, and its bottom clear of a notification of up to
-#: 180 px at the bottom left (`NOTICES_AT_BOTTOM_JS`; viser's WebGL notice is 171 px high there).
+#: 180 px at the bottom (`NOTICES_AT_BOTTOM_JS`; viser's WebGL notice is 171 px high there).
 WIDE_WIDTH_PX, WIDE_HEIGHT_PX = 860, 600
 #: viser (client/src/App.tsx, NotificationsPanel) pins its notifications at the top left of the scene, where the
 #: wide view's tabs are, and offers no setting; its "Software WebGL rendering detected" notice never closes by
-#: itself. A style sheet moves them to the bottom left (Mantine's `mantine-Notifications-root` static class; the
-#: inline `top` is overridden with !important). Idempotent: a tab built again adds no second sheet.
+#: itself. A style sheet moves them to the page's bottom right (Mantine's `mantine-Notifications-root` static
+#: class; the inline `top` and `left` are overridden with !important). The right, not the left: a stack of them
+#: grows upwards, and the column they take there (the right 20em) is clear of the wide view's tabs, which start at
+#: its left edge (at the bottom left, the stack a page gathered in one run of the browser test pushed the oldest
+#: up over the tabs). Idempotent: a tab built again adds no second sheet.
 NOTICES_AT_BOTTOM_JS = """
 if (!document.getElementById("workbench-notices")) {
   const style = document.createElement("style");
   style.id = "workbench-notices";
-  style.textContent = ".mantine-Notifications-root { top: auto !important; bottom: 1em !important; }";
+  style.textContent = ".mantine-Notifications-root { top: auto !important; bottom: 1em !important; "
+    + "left: auto !important; right: 1em !important; }";
   document.head.appendChild(style);
 }
 """

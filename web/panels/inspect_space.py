@@ -26,8 +26,7 @@ SPACE_SIDE_M = 0.5
 PICK_RADIUS_M = 0.05
 #: The feature space's legend: columns, and the height of a row (m).
 LEGEND_COLUMNS, LEGEND_ROW_M = 3, 0.035
-#: The camera looks at the plot's centre plus this (m): the plot sits in the upper part of the view, clear of the
-#: notifications at the bottom left.
+#: The camera looks at the plot's centre plus this (m): the plot sits in the upper part of the view.
 SPACE_LOOK_OFFSET_M = np.array([0.0, -0.14, 0.0])
 #: One colour per object of the feature-space view (tab20's first ten, then its light shades).
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
@@ -83,7 +82,7 @@ class FeatureSpaceTab:
         axes = ("PC1, PC2" if space.method == "pca" else "t-SNE 1, 2")
         explained = (f" ({100 * space.explained[0]:.0f} % and {100 * space.explained[1]:.0f} % of the variance)"
                      if space.explained is not None else "")
-        # the title and the legend above the plot (the notifications take the bottom left), the legend in
+        # the title and the legend above the plot, the legend in
         # LEGEND_COLUMNS columns: the wide view is minimized while the plot is looked at
         rows = -(-len(objects) // LEGEND_COLUMNS)
         corner = SPACE_CENTRE_M + [-SPACE_SIDE_M * 0.55, SPACE_SIDE_M * 0.55 + 0.03, 0.0]
