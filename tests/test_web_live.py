@@ -235,12 +235,16 @@ def test_a_file_that_is_not_an_ablation_report_is_refused(tmp_path):
     with pytest.raises(DatasetError, match="is not valid JSON"):
         ablation_view.read_ablation(bad)
     bad.write_text(json.dumps({"settings": {}, "layers": {}}))
-    with pytest.raises(DatasetError, match="lacks noise, classifiers, placement; expected the sections"):
+    with pytest.raises(DatasetError, match="lacks every ablation; expected `settings` and at least one of layers, "
+                                           "noise, classifiers, placement, single_changes"):
+        ablation_view.read_ablation(bad)
+    bad.write_text(json.dumps({"layers": {"full": {}}}))
+    with pytest.raises(DatasetError, match="lacks settings; expected `settings`"):
         ablation_view.read_ablation(bad)
     bad.write_text("[1, 2]")
     with pytest.raises(DatasetError, match="expected a JSON object; got list"):
         ablation_view.read_ablation(bad)
-    bad.write_text(json.dumps({name: {} for name in ablation_view.SECTIONS}))
+    bad.write_text(json.dumps({"settings": {}, "layers": {"full": {}}}))
     shaped_wrong = ablation_view.read_ablation(bad)
     with pytest.raises(DatasetError, match=r"is not in the format of `workbench ablate` \(KeyError: 'feature_sets'\)"):
         ablation_view.ablation_markdown(shaped_wrong, path=bad)
@@ -266,5 +270,30 @@ def test_the_ablation_view_shows_the_four_tables_and_plots(tmp_path, ablation_re
     assert f"{m['p']:.2g} ({m['n']})" in text
     assert "| 10 counts |" in text  # the taxel sweep's second level
     plots = ablation_view.ablation_plots(read, tmp_path / "plots")
-    assert set(plots) == set(ablation_view.PLOTS)
+    assert set(plots) == set(ablation_view.PLOTS) - {"ablation_single_changes.png"}  # the default run's four
     assert all(p.stat().st_size > 1000 for p in plots.values())
+    assert "**5. Single changes**" not in text
+
+
+@pytest.mark.slow
+def test_a_variants_only_report_shows_its_single_changes(tmp_path):
+    """`workbench ablate --variants move_at_contact` writes only `single_changes`: the view shows that table and
+    its plot, with `full`'s row first and the one setting the variant changed."""
+    from test_ablate import neutral_trial
+    from workbench.learning.ablate import JSON_NAME, AblationSettings, ablate
+    from workbench.core.atomic import write_json
+
+    settings = AblationSettings(objects="apple,orange,tennis_ball", trials=8, workers=1,
+                                feature_sets=("theta_grasp_init", "all"), variants=("move_at_contact",))
+    data = ablate(settings, out=tmp_path / "run", progress=False, trial_fn=neutral_trial)
+    read = ablation_view.read_ablation(write_json(data, tmp_path / "run" / JSON_NAME))
+    text = ablation_view.ablation_markdown(read)
+    assert "**5. Single changes**" in text and "**1. Layers of the stabilizer**" not in text
+    row = data["single_changes"]["move_at_contact"]["rows"][0]
+    acc = row["accuracy"]["all"]
+    assert f"| move_at_contact | {100 * row['ok_rate']:.0f} |" in text
+    assert f"{100 * acc['mean']:.1f}±{100 * acc['std']:.1f}" in text
+    assert "`protocol.reference_move_start` = `'contact'` (default `'release'`)" in text
+    assert text.index("| full |") < text.index("| move_at_contact |")
+    plots = ablation_view.ablation_plots(read, tmp_path / "plots")
+    assert set(plots) == {"ablation_single_changes.png"} and plots["ablation_single_changes.png"].stat().st_size > 1000
