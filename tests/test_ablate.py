@@ -318,3 +318,132 @@ def test_single_change_variants_run_on_the_same_placements_with_their_one_change
     again = ablate(settings, out=tmp_path, progress=False, trial_fn=neutral_trial, echo=lines.append)
     assert CALLS == [] and "every trial of the 3 collections is collected" in lines[0]
     assert again["single_changes"] == data["single_changes"]
+
+
+# ------------------------------------------------------------------------------ what hangs on a guess
+
+#: (condition and every setting, object, seed) of every call of `leafwise_trial`
+LEAF_CALLS: list[tuple[str, str, int]] = []
+
+
+def _settings_key(condition, config):
+    return condition + repr(sorted(_leaves(config).items()))
+
+
+def leafwise_trial(object_key, condition, seed, *, config=None, record_series=False):
+    """`neutral_trial` with the draw's stream keyed on every setting, not on `_signature`'s few (a guess changes
+    settings it does not hold, such as the tendon stiffness), so that each guess level's collection differs from
+    full's; it records the settings every trial ran with. Every collection draws from the same distribution."""
+    config = config or TrialConfig()
+    key = _settings_key(condition, config)
+    LEAF_CALLS.append((key, object_key, seed))
+    centre = np.random.default_rng(zlib.crc32(object_key.encode())).normal(0.0, 0.3, size=45)
+    placement = np.random.default_rng(seed).uniform(-1, 1, size=6)
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode())])
+    features = centre + 0.6 * rng.normal(size=45)
+    ends = {p: float(k) for k, p in enumerate(("open", "place", "approach", "stabilize", "squeeze", "wrap"))}
+    return TrialResult(object_key=object_key, condition=condition, seed=seed, status="ok",
+                       features=dict(zip(FEATURE_COLUMNS, features.tolist())),
+                       placement={c: float(v) * 0.006 for c, v in zip(PLACEMENT, placement)},
+                       phase_end_s=ends, extras={"alpha_stabilized_rad": 1.5 + 0.01 * rng.normal()})
+
+
+def test_guess_variants_are_parsed_planned_once_and_an_unknown_guess_is_refused_by_name(capsys):
+    from workbench.commands.cli import main
+    from workbench.learning.ablate import GUESS_GROUP, GUESS_PREFIX, guess_changes
+    from workbench.learning.ablate import _Collector
+    from workbench.learning.guesses import GUESSES
+
+    assert (GUESS_GROUP, GUESS_PREFIX) == ("guesses", "guess:")
+    assert parse_variants("guesses, guess:tendon_stiffness") == ("guesses", "guess:tendon_stiffness")
+    with pytest.raises(ConfigError, match=r"unknown guess 'guess:tendon_stifness'; expected guess:NAME with NAME "
+                                          r"one of operator_spread, encoder_noise, tendon_stiffness"):
+        parse_variants("layers,guess:tendon_stifness")
+    with pytest.raises(ConfigError, match=r"unknown 'guess'; .*guesses, or guess:NAME"):
+        parse_variants("guess")
+    assert main(["ablate", "--variants", "guess:nope", "--out", "never-written"]) == 2
+    assert "unknown guess 'guess:nope'" in capsys.readouterr().err
+    assert not (Path.cwd() / "never-written").exists()
+    base = TrialConfig()
+    plan = planned_collections(AblationSettings(variants=("guesses",)), base)
+    assert [name for name, _, _ in plan] == ["full"] + [f"guess_{n}_{level}" for n in GUESSES
+                                                        for level in ("half", "double")]
+    # with the noise and placement groups: each distinct collection once. Double the taxel noise is the sweep's
+    # 2 counts, half the operator's spread the placement's narrow spread; one guess named again adds nothing
+    settings = AblationSettings(variants=("noise", "placement", "guesses", "guess:cover_spread"))
+    plan = planned_collections(settings, base)
+    names = [name for name, _, _ in plan]
+    keys = [_Collector.key(condition, config) for _, condition, config in plan]
+    assert len(set(keys)) == len(keys) == 1 + 10 + 1 + 2 * len(GUESSES) - 2
+    assert "noise_taxel_2counts" in names and "guess_taxel_noise_double" not in names
+    assert "placement_narrow" in names and "guess_operator_spread_half" not in names
+    assert {_Collector.key("stabilized", c.config(base)) for c in guess_changes()} <= set(keys)
+
+
+@pytest.mark.slow
+def test_guess_levels_run_on_the_same_placements_and_report_half_default_double(tmp_path):
+    from workbench.core.formatting import percent_of
+    from workbench.data.schema import read_dataset
+    from workbench.learning.ablate import guess_changes
+    from workbench.learning.experiments import evaluate, mcnemar
+    from workbench.web.ablation_view import ablation_markdown, read_ablation
+
+    LEAF_CALLS.clear()
+    lines: list[str] = []
+    settings = AblationSettings(objects="apple,orange,tennis_ball", trials=8, workers=1,
+                                variants=("guess:tendon_stiffness", "guess:operator_spread", "encoders_ideal"))
+    data = ablate(settings, out=tmp_path, progress=False, trial_fn=leafwise_trial, echo=lines.append)
+    changes = [*guess_changes(["tendon_stiffness", "operator_spread"]), SINGLE_CHANGES["encoders_ideal"]]
+    assert lines[0].startswith("expected run time: about ") and "144 trials left of 144" in lines[0]
+    assert data["estimate"]["collections"] == ["full", *(c.name for c in changes)]
+    # every trial (the timed one included) ran with full's settings or one level's, on the same 24 placements
+    base = TrialConfig()
+    seen = {}
+    for key, obj, seed in LEAF_CALLS:
+        seen.setdefault(key, set()).add((obj, seed))
+    assert set(seen) == {_settings_key("stabilized", base)} | {_settings_key("stabilized", c.config(base))
+                                                               for c in changes}
+    assert len(set(map(frozenset, seen.values()))) == 1 and len(next(iter(seen.values()))) == 24
+    # each level is scored on its own collection, McNemar against full's predictions
+    full = evaluate(read_dataset(tmp_path / "trials" / "full.parquet"), seed=0, curve_repeats=0,
+                    feature_sets=list(settings.feature_sets)).table_i["stabilized"]
+    groups = data["single_changes"]
+    tendon = groups["guess:tendon_stiffness"]
+    assert [(r["level"], r["value"]) for r in tendon["rows"]] == [("half", 1.5), ("double", 6.0)]
+    spread = groups["guess:operator_spread"]["rows"]
+    assert spread[0]["value"]["lateral_range_m"] == 0.003 and spread[1]["value"]["yaw_range_deg"] == 30.0
+    assert spread[0]["default"]["lateral_range_m"] == 0.006 and spread[0]["value"]["informed"] is True
+    for row in (*tendon["rows"], *spread):
+        cv = evaluate(read_dataset(tmp_path / "trials" / f"{row['name']}.parquet"), seed=0, curve_repeats=0,
+                      feature_sets=list(settings.feature_sets)).table_i["stabilized"]
+        for fs in settings.feature_sets:
+            assert row["accuracy"][fs]["mean"] == cv[fs].mean, (row["name"], fs)
+        assert row["mcnemar_vs_full_all"] == mcnemar(full["all"], cv["all"])
+    assert [e["name"] for e in tendon["guesses"]] == ["tendon_stiffness"]
+    assert groups["encoders_ideal"]["rows"][0]["value"] == {"noise_deg": 0.0, "levels": 0}
+    assert "guesses" not in groups["encoders_ideal"]
+    # the text: section 5 holds the single change, section 6 the guesses with their status, at half / default /
+    # double, the default being full's row
+    text = format_ablation(data)
+    five, six = text.split("5. Single changes", 1)[1].split("6. What hangs on a guess", 1)
+    assert "encoders_ideal" in five and "guess_" not in five
+    assert "tendon_stiffness: the elastic tendons' stiffness, world.hand.tendon.stiffness_n_m_per_rad (stated " \
+           "reason: no published stiffness found" in six
+    assert "operator_spread: the operator's placement range" in six and "(none: no source" in six
+    rows = {line.split()[0] + line.rstrip().rsplit("  ", 1)[-1]: line for line in six.splitlines()
+            if line.startswith("    ") and not line.strip().startswith("note")}
+    reported_full = tendon["full"]["accuracy"]
+    assert reported_full["all"]["mean"] == full["all"].mean and reported_full["tau"]["mean"] == full["tau"].mean
+    assert percent_of(reported_full["all"]) in rows["default3 N m/rad"]
+    assert percent_of(reported_full["tau"]) in rows["default3 N m/rad"]
+    assert percent_of(tendon["rows"][0]["accuracy"]["all"]) in rows["half1.5 N m/rad"]
+    assert "half" + "lateral 3 mm, axial 3 mm, roll 10 deg, pitch 5 deg, yaw 7.5 deg" in rows
+    assert "144 trials" in six.splitlines()[1] and "5 collections of 600 trials" in six
+    # the web view's markdown, from the JSON as written
+    (tmp_path / "ablation.json").write_text(json.dumps(data, allow_nan=False))
+    markdown = ablation_markdown(read_ablation(tmp_path / "ablation.json"))
+    assert "**5. Single changes**" in markdown and "**6. What hangs on a guess**" in markdown
+    assert "| `tendon_stiffness` | stated reason | half | 1.5 N m/rad | 100 |" in markdown
+    assert "|  |  | default | 3 N m/rad | 100 |" in markdown
+    assert "- `operator_spread` (`operator`, none): the operator's placement range" in markdown
+    assert {p.name for p in write_ablation_plots(data, tmp_path / "plots")} == {"ablation_single_changes.png"}

@@ -153,8 +153,11 @@ def _markdown(data: Mapping[str, Any], path: Path | None) -> str:
         out += [f"**4. Placement generalisation** (narrow: every operator range × {s['narrow_factor']:g}, "
                 f"±{1000 * pl['narrow_operator']['lateral_range_m']:.0f} mm; wide: "
                 f"±{1000 * pl['wide_operator']['lateral_range_m']:.0f} mm)", _table(["", *short], rows)]
-    if data.get("single_changes"):
-        out += _single_changes(data["single_changes"], sets, short, s)
+    groups = data.get("single_changes") or {}
+    if singles := {g: v for g, v in groups.items() if "guesses" not in v}:
+        out += _single_changes(singles, sets, short, s)
+    if guessed := {g: v for g, v in groups.items() if "guesses" in v}:
+        out += _guesses(guessed, sets, short, s)
     out += [f"⚠ {w}" for w in data["warnings"]]
     return "\n\n".join(out)
 
@@ -181,6 +184,29 @@ def _single_changes(groups: Mapping[str, Any], sets: Sequence[str], short: Seque
     return [f"**5. Single changes** (stabilized, one setting changed against `full` on the same placements; run at "
             f"{settings['objects']} x {settings['trials']} trials)",
             _table(["variant", "ok %", "α std", *short, "McNemar"], rows), "\n".join(notes)]
+
+
+def _guesses(groups: Mapping[str, Any], sets: Sequence[str], short: Sequence[str],
+             settings: Mapping[str, Any]) -> list[str]:
+    """Section 6: each guessed parameter's status and source, and its accuracies at half / default / double."""
+    from workbench.learning.ablation_report import guess_rows
+
+    rows, notes = [], []
+    for group in groups.values():
+        for entry, levels in guess_rows(group):
+            for k, (level, r) in enumerate(levels.items()):
+                m = {} if level == "default" else (r.get("mcnemar_vs_full_all") or {})
+                rows.append([f"`{entry['name']}`" if k == 0 else "", entry["status"] if k == 0 else "", level,
+                             entry[f"{level}_text"],
+                             f"{100 * r['ok_rate']:.0f}",
+                             *(percent_of(r["accuracy"].get(n), style="compact") for n in sets),
+                             MISSING_MARKDOWN if m.get("p") is None else f"{m['p']:.2g} ({m['n']})"])
+            notes.append(f"- `{entry['name']}` (`{entry['path']}`, {entry['status']}): {entry['label']}; "
+                         f"{entry['source']}" + (f"; {entry['note']}" if entry["note"] else ""))
+    return [f"**6. What hangs on a guess** (stabilized; each parameter without a measured source at half and double "
+            f"its default against `full` on the same placements; run at {settings['objects']} x "
+            f"{settings['trials']} trials)",
+            _table(["parameter", "status", "level", "value", "ok %", *short, "McNemar"], rows), "\n".join(notes)]
 
 
 def ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> dict[str, Path]:

@@ -27,8 +27,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                                                                  f"--quick {QUICK_TRIALS})")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--variants", default=None,
-                        help=f"comma-separated groups to run, of {', '.join(GROUPS)} (default: "
-                             f"{','.join(DEFAULT_GROUPS)})")
+                        help=f"comma-separated groups to run, of {', '.join(GROUPS)}, guesses (every guessed "
+                             f"parameter at half and double), guess:NAME (one) (default: {','.join(DEFAULT_GROUPS)})")
     parser.add_argument("--no-progress", action="store_true")
 
 

@@ -26,13 +26,17 @@ differ only in what is ablated. Collections land in `DIR/trials/<variant>.parque
    `cover_spread` (the cover's spread swept over `COVER_SPREADS_M`, with the force estimate's error over the pad
    at each level, `force_estimate_error`: no trial), `uninformed_operator` (`OperatorConfig.informed` off) and
    `move_at_contact` (`ProtocolConfig.reference_move_start` "contact": protocol 8 without the move after release).
+6. What hangs on a guess (`--variants guesses`, or `guess:NAME` for one; issue 28): every parameter without a
+   measured source (`workbench.learning.guesses.GUESSES`) at half and double its default, each level a single
+   change (`guess_changes`) against `full` on the same placements; the report's section 6 shows All, tau and
+   Theta_grasp_init at half / default / double beside each parameter's source status.
 
 `workbench ablate` runs groups 1-4 (`DEFAULT_GROUPS`) unless `--variants` names others (`GROUPS`); before it
 starts it prints its expected run time (the trials it has left, one trial timed now:
 `workbench.learning.replicate.expected_run_s`).
 
-Variants (1), (2) and (5) are scored by 4-fold CV of kernel RLS (`workbench.learning.experiments.evaluate`), with McNemar's
-exact test against `full` on the trials ok in both (paired by object and trial index).
+Variants (1), (2), (5) and (6) are scored by 4-fold CV of kernel RLS (`workbench.learning.experiments.evaluate`),
+with McNemar's exact test against `full` on the trials ok in both (paired by object and trial index).
 
 The report's text tables and plots are `workbench.learning.ablation_report`'s.
 """
@@ -51,6 +55,7 @@ import pandas as pd
 
 from workbench.core.errors import ConfigError
 from workbench.data.trial_function import TrialFunction
+from workbench.learning.guesses import GUESSES, LEVELS, Guess, guess_table, parse_guess_names
 
 #: Where the encoder noise lives in `TrialConfig` (the hall-effect encoder model's noise, deg). If the field is
 #: missing from this version of the hand model, the encoder sweep is skipped with a warning.
@@ -127,31 +132,69 @@ SINGLE_CHANGES: dict[str, SingleChange] = {
 }
 
 
+@dataclasses.dataclass(frozen=True)
+class GuessChange(SingleChange):
+    """One level of a guessed parameter (`workbench.learning.guesses.Guess`): a single change.
+
+    Attributes:
+        guess: the guess's name.
+        level: "half" or "double".
+    """
+
+    guess: str = ""
+    level: str = ""
+
+
+def guess_changes(names: Sequence[str] | None = None) -> list[GuessChange]:
+    """The `guesses` group: each named guess (None: every one) at its half and double levels, in that order.
+
+    Raises:
+        ConfigError: a name that is not one of `GUESSES`.
+    """
+    def change(g: Guess, level: str) -> GuessChange:
+        return GuessChange(f"guess_{g.name}_{level}", g.path, lambda value, g=g, level=level: g.scaled(value, level),
+                           f"{g.label} x{g.factor(level):g} ({g.status})", guess=g.name, level=level)
+
+    return [change(GUESSES[n], level) for n in parse_guess_names(names) for level in LEVELS]
+
+
 def cover_spread_changes(spreads_m: Sequence[float] = COVER_SPREADS_M) -> list[SingleChange]:
     """The `cover_spread` sweep: one single change of `TactileConfig.cover_spread_m` per level."""
     return [SingleChange(f"cover_spread_{1000 * v:g}mm", COVER_SPREAD_PATH, (lambda _, v=float(v): v),
                          f"cover spread {1000 * v:g} mm") for v in spreads_m]
 
 
-#: What `--variants` can name: the four ablations of the default run and the single changes.
+#: What `--variants` can name: the four ablations of the default run and the single changes; besides them
+#: `GUESS_GROUP` (every guessed parameter at half and double) and `GUESS_PREFIX` + a name of `GUESSES` (one, e.g.
+#: `guess:tendon_stiffness`).
 DEFAULT_GROUPS: tuple[str, ...] = ("layers", "noise", "classifiers", "placement")
 GROUPS: tuple[str, ...] = DEFAULT_GROUPS + ("encoders_ideal", "taxels_ideal", "cover_spread", "uninformed_operator",
                                             "move_at_contact")
+GUESS_GROUP = "guesses"
+GUESS_PREFIX = "guess:"
 
 
 def parse_variants(text: str | None) -> tuple[str, ...]:
-    """`--variants a,b,...` as group names (None or "": `DEFAULT_GROUPS`).
+    """`--variants a,b,...` as group names (None or "": `DEFAULT_GROUPS`); `guess:NAME` names one guessed
+    parameter (`GUESSES`).
 
     Raises:
-        ConfigError: a name that is not one of `GROUPS` (the message names it and lists them).
+        ConfigError: a name that is not one of `GROUPS` or `GUESS_GROUP`, or a `guess:` name that is not one of
+            `GUESSES` (the message names it and lists what is expected).
     """
     if not text:
         return DEFAULT_GROUPS
     names = tuple(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
-    unknown = [n for n in names if n not in GROUPS]
+    guesses = [n for n in names if n.startswith(GUESS_PREFIX)]
+    unknown = [n for n in names if n not in (*GROUPS, GUESS_GROUP) and n not in guesses]
     if unknown or not names:
         raise ConfigError(f"invalid --variants {text!r}: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
-                          f"expected a comma-separated list of {', '.join(GROUPS)}")
+                          f"expected a comma-separated list of {', '.join(GROUPS)}, {GUESS_GROUP}, or "
+                          f"{GUESS_PREFIX}NAME")
+    bad = [n for n in guesses if n.removeprefix(GUESS_PREFIX) not in GUESSES]
+    if bad:
+        raise ConfigError(f"invalid --variants {text!r}: unknown guess {', '.join(map(repr, bad))}; expected "
+                          f"{GUESS_PREFIX}NAME with NAME one of {', '.join(GUESSES)}")
     return names
 
 
@@ -445,7 +488,18 @@ def _narrow_config(base: Any, factor: float) -> Any:
 
 
 def _single_changes(group: str, settings: AblationSettings) -> list[SingleChange]:
-    return cover_spread_changes(settings.cover_spreads_m) if group == "cover_spread" else [SINGLE_CHANGES[group]]
+    if group == "cover_spread":
+        return cover_spread_changes(settings.cover_spreads_m)
+    if group == GUESS_GROUP:
+        return list(guess_changes())
+    if group.startswith(GUESS_PREFIX):
+        return list(guess_changes([group.removeprefix(GUESS_PREFIX)]))
+    return [SINGLE_CHANGES[group]]
+
+
+def _plain(value: Any) -> Any:
+    """A setting's value as the report holds it: a config dataclass as its fields (JSON has no dataclasses)."""
+    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) and not isinstance(value, type) else value
 
 
 def planned_collections(settings: AblationSettings, base: Any) -> list[tuple[str, str, Any]]:
@@ -480,7 +534,9 @@ def planned_collections(settings: AblationSettings, base: Any) -> list[tuple[str
 
 
 def run_single_change(collector: _Collector, settings: AblationSettings, base: Any, group: str) -> dict[str, Any]:
-    """Ablation (5): one single-change experiment (or the cover spread's sweep), stabilized, against `full`."""
+    """Ablation (5): one single-change experiment (or the cover spread's sweep), stabilized, against `full`;
+    (6): a guess group (`guesses`, `guess:NAME`), whose rows carry their `guess` and `level` and whose result
+    also holds the table of its guesses (`workbench.learning.guesses.guess_table` of the base config)."""
     full_df = collector("full", "stabilized", base)
     full = _score(full_df, "stabilized", settings.seed, settings.feature_sets)
     rows = []
@@ -488,13 +544,19 @@ def run_single_change(collector: _Collector, settings: AblationSettings, base: A
         config = change.config(base)
         df = collector(change.name, "stabilized", config)
         cv = _score(df, "stabilized", settings.seed, settings.feature_sets)
-        row = {"name": change.name, "path": change.path, "value": _get(config, change.path),
-               "default": _get(base, change.path), "what": change.what, "size": change.size,
+        row = {"name": change.name, "path": change.path, "value": _plain(_get(config, change.path)),
+               "default": _plain(_get(base, change.path)), "what": change.what, "size": change.size,
                **_variant_row(df, "stabilized", cv, full)}
         if group == "cover_spread":
             row["force_estimate"] = force_estimate_error(_get(config, "world.tactile"))
+        if isinstance(change, GuessChange):
+            row.update(guess=change.guess, level=change.level)
         rows.append(row)
-    return {"full": _variant_row(full_df, "stabilized", full, None), "rows": rows}
+    result = {"full": _variant_row(full_df, "stabilized", full, None), "rows": rows}
+    guessed = list(dict.fromkeys(r["guess"] for r in rows if "guess" in r))
+    if guessed:
+        result["guesses"] = guess_table(base, guessed)
+    return result
 
 
 def run_placement(collector: _Collector, settings: AblationSettings, base: Any) -> dict[str, Any]:

@@ -17,6 +17,10 @@ from workbench.core.formatting import percent_of
 from workbench.learning.provenance import format_provenance
 
 
+#: Trials of one collection at the paper's size (30 objects x 20 trials).
+FULL_SIZE_TRIALS = 600
+
+
 def _p(m: Mapping[str, Any] | None) -> str:
     return "-" if not m or m.get("p") is None else f"{m['p']:.2g} ({m['n']})"
 
@@ -66,8 +70,9 @@ def format_ablation(data: Mapping[str, Any]) -> str:
             row = pl.get(name) or {}
             lines.append(f"{name:24}" + "".join(f"{percent_of(row.get(n)):>18}" for n in sets))
         lines.append("")
-    if data.get("single_changes"):
-        groups = data["single_changes"]
+    singles = {g: v for g, v in (data.get("single_changes") or {}).items() if "guesses" not in v}
+    if singles:
+        groups = singles
         lines += [f"5. Single changes (stabilized, one setting changed against full, the same placements; run at "
                   f"{s['objects']} x {s['trials']} trials)", head]
         r = next(iter(groups.values()))["full"]
@@ -86,6 +91,9 @@ def format_ablation(data: Mapping[str, Any]) -> str:
                                  f"and probes: {fe['ratio_min']:.2f}-{fe['ratio_max']:.2f} (largest error "
                                  f"{100 * fe['max_abs_error']:.0f} %)")
         lines.append("")
+    guessed = {g: v for g, v in (data.get("single_changes") or {}).items() if "guesses" in v}
+    if guessed:
+        lines += format_guesses(guessed, data, head)
     for w in data["warnings"]:
         lines.append(f"warning: {w}")
     if data["warnings"]:
@@ -94,6 +102,52 @@ def format_ablation(data: Mapping[str, Any]) -> str:
                  + f"; total {data['total_wall_s']:.0f} s")
     lines += ["", *format_provenance(data.get("provenance"))]
     return "\n".join(lines)
+
+
+def guess_rows(group: Mapping[str, Any]) -> list[tuple[Mapping[str, Any], dict[str, Mapping[str, Any]]]]:
+    """A guess group's parameters with their rows by level: [(table entry, {"half": row, "default": full's row,
+    "double": row})], a level that did not run left out."""
+    out = []
+    for entry in group["guesses"]:
+        levels = {r["level"]: r for r in group["rows"] if r.get("guess") == entry["name"]}
+        out.append((entry, {k: levels[k] if k != "default" else group["full"] for k in ("half", "default", "double")
+                            if k == "default" or k in levels}))
+    return out
+
+
+def format_guesses(groups: Mapping[str, Mapping[str, Any]], data: Mapping[str, Any], head: str) -> list[str]:
+    """Section 6: each guessed parameter with its source status, and the accuracies at half / default / double."""
+    s, sets = data["settings"], data["settings"]["feature_sets"]
+    est = data.get("estimate") or {}
+    n_guesses = len({e["name"] for g in groups.values() for e in g["guesses"]})
+    n_full = (1 + 2 * n_guesses) * FULL_SIZE_TRIALS
+    size = (f"  meant for the full size (30 objects x 20 trials): {1 + 2 * n_guesses} collections of "
+            f"{FULL_SIZE_TRIALS} trials for these {n_guesses} parameters")
+    if est.get("per_trial_s"):  # this run's one timed trial, projected as the expected run time is
+        size += (f", about {_duration(est['per_trial_s'] * n_full / est['workers'])} on {est['workers']} workers at "
+                 f"this run's timed trial ({est['per_trial_s']:.2f} s); this run: {est['trials_left']} of "
+                 f"{est['trials_total']} trials left, about {_duration(est['trials_s'])}")
+    lines = [f"6. What hangs on a guess (stabilized; each parameter without a measured source at half and double its "
+             f"default, one setting changed against full on the same placements; run at {s['objects']} x "
+             f"{s['trials']} trials)", size, head.replace(" " * 24, f"{'  level':24}", 1) + "  value"]
+    for group in groups.values():
+        for entry, levels in guess_rows(group):
+            lines.append(f"  {entry['name']}: {entry['label']}, {entry['path']} ({entry['status']}: "
+                         f"{entry['source']})")
+            if entry["note"]:
+                lines.append(f"    note: {entry['note']}")
+            for level, r in levels.items():
+                p = "-" if level == "default" else _p(r.get("mcnemar_vs_full_all"))
+                lines.append(f"    {level:20}{100 * r['ok_rate']:7.1f}{r['alpha_std_median_rad']:10.4f}"
+                             + "".join(f"{percent_of(r['accuracy'].get(n)):>18}" for n in sets)
+                             + f"{p:>20}  {entry[level + '_text']}")
+    return lines + [""]
+
+
+def _duration(seconds: float) -> str:
+    from workbench.learning.replicate import duration_text
+
+    return duration_text(seconds)
 
 
 def write_ablation_plots(data: Mapping[str, Any], out_dir: str | os.PathLike) -> list[Path]:
