@@ -12,6 +12,7 @@ the round (`test_x[round-2]`). Every fixture is torn down at the end of a round 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import zlib
@@ -278,3 +279,16 @@ def collision_extent(cid: int, body: int, axis: int) -> tuple[float, float]:
         ends.append(sign * (0.5 - 0.005 - gap))
     p.removeBody(plate, physicsClientId=cid)
     return ends[0], ends[1]
+
+
+def config_leaves(config, prefix: str = "") -> dict:
+    """Every leaf setting of a config dataclass, by dotted path (the single-change and guess tests compare them)."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        path = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            out.update(config_leaves(value, path + "."))
+        else:
+            out[path] = value
+    return out

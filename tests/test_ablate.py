@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import PLACEMENT
+from conftest import PLACEMENT, config_leaves
 from workbench.learning.ablate import (
     COVER_SPREADS_M,
     DEFAULT_GROUPS,
@@ -167,35 +167,22 @@ def test_ablate_scores_each_variant_on_its_own_collection_of_the_same_placements
 # ------------------------------------------------------------------------------ the single-change experiments
 
 
-def _leaves(config, prefix=""):
-    """Every leaf setting of a config dataclass, by dotted path."""
-    out = {}
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        path = f"{prefix}{f.name}"
-        if dataclasses.is_dataclass(value):
-            out.update(_leaves(value, path + "."))
-        else:
-            out[path] = value
-    return out
-
-
 def test_each_single_change_differs_from_the_base_in_the_one_setting_it_names():
     base = TrialConfig()
-    before = _leaves(base)
+    before = config_leaves(base)
     changes = [*SINGLE_CHANGES.values(), *cover_spread_changes()]
     assert {c.name for c in changes} >= {"encoders_ideal", "taxels_ideal", "uninformed_operator", "move_at_contact",
                                          "cover_spread_1mm", "cover_spread_1.5mm", "cover_spread_3.5mm"}
     for change in changes:
-        after = _leaves(change.config(base))
+        after = config_leaves(change.config(base))
         changed = {k for k in before if before[k] != after[k]}
         assert all(k == change.path or k.startswith(change.path + ".") for k in changed), (change.name, changed)
         if change.name != "cover_spread_2.5mm":  # the default spread: the full protocol itself
             assert changed, change.name
     # the leaf changes are exactly one setting; the two sensor ones exactly that sensor's imperfections
-    assert {k for k in before if before[k] != _leaves(SINGLE_CHANGES["encoders_ideal"].config(base))[k]} == {
+    assert {k for k in before if before[k] != config_leaves(SINGLE_CHANGES["encoders_ideal"].config(base))[k]} == {
         "world.hand.encoder.noise_deg", "world.hand.encoder.levels"}
-    assert {k for k in before if before[k] != _leaves(SINGLE_CHANGES["taxels_ideal"].config(base))[k]} == {
+    assert {k for k in before if before[k] != config_leaves(SINGLE_CHANGES["taxels_ideal"].config(base))[k]} == {
         f"world.tactile.{n}" for n in ("noise_counts", "baseline_offset_counts", "drift_counts_per_s",
                                        "gain_spread", "touch_threshold_counts")}
     assert [c.config(base).world.tactile.cover_spread_m for c in cover_spread_changes()] == list(COVER_SPREADS_M)
@@ -327,7 +314,7 @@ LEAF_CALLS: list[tuple[str, str, int]] = []
 
 
 def _settings_key(condition, config):
-    return condition + repr(sorted(_leaves(config).items()))
+    return condition + repr(sorted(config_leaves(config).items()))
 
 
 def leafwise_trial(object_key, condition, seed, *, config=None, record_series=False):

@@ -1,12 +1,12 @@
 """The table of guessed parameters (`workbench.learning.guesses`): each guess is one setting of `TrialConfig`, its
 levels are half and double its default, and the guide's table is the code's."""
 
-import dataclasses
 import re
 from pathlib import Path
 
 import pytest
 
+from conftest import config_leaves
 from workbench.core.errors import ConfigError
 from workbench.learning.ablate import guess_changes, with_setting
 from workbench.learning.guesses import (
@@ -23,23 +23,10 @@ from workbench.protocol.trial import TrialConfig
 GUIDE_PAGE = Path(__file__).resolve().parent.parent / "docs" / "explanation" / "guesses.md"
 
 
-def _leaves(config, prefix=""):
-    """Every leaf setting of a config dataclass, by dotted path."""
-    out = {}
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        path = f"{prefix}{f.name}"
-        if dataclasses.is_dataclass(value):
-            out.update(_leaves(value, path + "."))
-        else:
-            out[path] = value
-    return out
-
-
 def test_the_table_holds_the_parameters_issue_28_names_each_with_a_status_and_a_source():
     assert {"operator_spread", "encoder_noise", "tendon_stiffness", "cover_spread", "taxel_noise", "taxel_drift",
             "fingertip_stiffness"} <= set(GUESSES)
-    base = _leaves(TrialConfig())
+    base = config_leaves(TrialConfig())
     for name, guess in GUESSES.items():
         assert guess.name == name and guess.status in STATUSES and guess.source.strip(), name
         assert all(isinstance(base.get(leaf), float) for leaf in guess.leaves), (name, guess.leaves)
@@ -50,12 +37,12 @@ def test_the_table_holds_the_parameters_issue_28_names_each_with_a_status_and_a_
 
 def test_each_guess_level_changes_only_its_setting_by_half_or_double():
     base = TrialConfig()
-    before = _leaves(base)
+    before = config_leaves(base)
     changes = guess_changes()
     assert [c.name for c in changes] == [f"guess_{n}_{level}" for n in GUESSES for level in LEVELS]
     for change in changes:
         guess = GUESSES[change.guess]
-        after = _leaves(change.config(base))
+        after = config_leaves(change.config(base))
         changed = {k for k in before if before[k] != after[k]}
         assert changed == set(guess.leaves), (change.name, changed)
         factor = {"half": 0.5, "double": 2.0}[change.level]
