@@ -166,6 +166,14 @@ def _solid(mesh, *, fail) -> tuple[Any, str]:
     return hull, "convex hull"
 
 
+def pinchable_axes(extents_m) -> list[int]:
+    """The axes whose extent the thumb and middle finger can pinch (`MIN_GRASP_WIDTH_M` .. `MAX_GRASP_WIDTH_M`),
+    narrowest first, ties to the lower axis: the first is the pinch axis of a mesh without a given one (and of the
+    uninformed operator, `workbench.sim.presentation.principal_pinch_axis`)."""
+    extents = np.asarray(extents_m, float)
+    return [int(i) for i in np.argsort(extents, kind="stable") if MIN_GRASP_WIDTH_M <= extents[i] <= MAX_GRASP_WIDTH_M]
+
+
 def _frame(mesh, solid, pinch_axis, *, fail) -> tuple[np.ndarray, str]:
     """Rows x, y, z of the object frame in the mesh frame (a rotation), and where they came from."""
     import trimesh
@@ -189,7 +197,7 @@ def _frame(mesh, solid, pinch_axis, *, fail) -> tuple[np.ndarray, str]:
         else:
             axes, source = np.asarray(solid.principal_inertia_vectors), "principal axes"
         extents = np.array([np.ptp(v @ a) for a in axes])
-        fits = [i for i in np.argsort(extents, kind="stable") if MIN_GRASP_WIDTH_M <= extents[i] <= MAX_GRASP_WIDTH_M]
+        fits = pinchable_axes(extents)
         if not fits:
             mm = ", ".join(f"{1000 * e:.1f}" for e in sorted(extents))
             if extents.min() > MAX_GRASP_WIDTH_M:

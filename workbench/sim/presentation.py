@@ -195,10 +195,9 @@ def principal_pinch_axis(spec: ObjectSpec) -> int:
     hand can pinch (`workbench.objects.mesh.MIN_GRASP_WIDTH_M` .. `MAX_GRASP_WIDTH_M`), ties to the lower axis:
     the rule `workbench.objects.mesh` applies to a mesh without a given pinch axis. 0 (the catalog's axis) when
     no axis fits."""
-    from workbench.objects.mesh import MAX_GRASP_WIDTH_M, MIN_GRASP_WIDTH_M
+    from workbench.objects.mesh import pinchable_axes
 
-    extents = np.array(object_extents_m(spec))
-    fits = [int(i) for i in np.argsort(extents, kind="stable") if MIN_GRASP_WIDTH_M <= extents[i] <= MAX_GRASP_WIDTH_M]
+    fits = pinchable_axes(object_extents_m(spec))
     return fits[0] if fits else 0
 
 
