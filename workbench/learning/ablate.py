@@ -625,7 +625,7 @@ def estimate(settings: AblationSettings, out: Path, base: Any, trial_fn: TrialFu
         result.update(per_trial_s=per_trial, trials_s=trials_s)
         echo(f"expected run time: about {duration_text(trials_s)} for the {left} trials left of "
              f"{result['trials_total']} ({len(plan)} collections of {len(keys)} objects x {settings.trials} trials; "
-             f"{per_trial:.2f} s per trial, one measured now, on {settings.workers} workers)")
+             f"{per_trial:.2f} s per trial, one measured now, warm, on {settings.workers} workers)")
     else:
         echo(f"expected run time: every trial of the {len(plan)} collections is collected; scoring only")
     return result

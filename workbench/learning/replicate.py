@@ -264,7 +264,7 @@ def _estimate(settings: ReplicateSettings, out: Path, trial_fn: Any, config: Any
     per_trial, trials_s = expected_run_s(trial_fn, keys[0], trial_seed(settings.seed_base, keys[0], 0), config=config,
                                          trials_left=left, workers=workers)
     echo(f"expected run time: about {duration_text(trials_s)} for the {left} trials left of "
-         f"{settings.collections * per_collection} ({per_trial:.2f} s per trial, one measured now, on {workers} "
+         f"{settings.collections * per_collection} ({per_trial:.2f} s per trial, one measured now, warm, on {workers} "
          f"workers), plus each collection's evaluation and {settings.cv_repeats - 1} more 4-fold repeats (about "
          f"{settings.cv_repeats + 1} times a 68 s evaluation at the paper's size, docs/experiments.md Speed)")
     return {"trials_left": left, "trials_total": settings.collections * per_collection, "per_trial_s": per_trial,
@@ -273,7 +273,12 @@ def _estimate(settings: ReplicateSettings, out: Path, trial_fn: Any, config: Any
 
 def expected_run_s(trial_fn: Any, object_key: str, seed: int, *, config: Any, trials_left: int,
                    workers: int) -> tuple[float, float]:
-    """Time one stabilized trial now and project the trials left over the workers.
+    """Time one stabilized trial now, warm, and project the trials left over the workers.
+
+    The trial runs twice and the second run is timed: the first one in a process pays its one-time costs
+    (the imports of the mesh libraries, the object's signed distance and hulls), which a worker pays once per
+    collection, not per trial (timed cold, a default replicate's first trial took 2.47 s against about 1.1 s
+    for a warm one, and the projection doubled).
 
     Args:
         trial_fn: the trial function, a "module:function" name, or None (`workbench.protocol.trial.run_trial`).
@@ -290,6 +295,7 @@ def expected_run_s(trial_fn: Any, object_key: str, seed: int, *, config: Any, tr
     fn = load_trial_fn(trial_fn) if isinstance(trial_fn, str) else trial_fn
     if fn is None:
         from workbench.protocol.trial import run_trial as fn
+    fn(object_key, "stabilized", seed, config=config)
     t0 = time.perf_counter()
     fn(object_key, "stabilized", seed, config=config)
     per_trial = time.perf_counter() - t0
