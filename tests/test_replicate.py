@@ -152,6 +152,11 @@ def test_replicate_summarizes_the_collections_with_the_collection_as_unit(tmp_pa
         for name, e in data["summary"][condition].items():
             values = [r[condition][name]["mean"] for r in reports]
             assert e["values"] == values and e["ci95"] == pytest.approx(mean_ci95(values)["ci95"])
+    # Table II: tennis_ball and apple are YCB objects, tea_box is not (its entry says so)
+    for condition in ("stabilized", "benchmark"):
+        for name, e in data["ycb_only"][condition].items():
+            assert e["values"] == [r["ycb_only"][condition][name]["mean"] for r in reports]
+    assert data["paper"]["table_i"]["stabilized"]["all"] == [0.99, 0.006]
     for name, d in data["difference"].items():
         s = [r["stabilized"][name]["mean"] for r in reports]
         b = [r["benchmark"][name]["mean"] for r in reports]
@@ -172,6 +177,7 @@ def test_replicate_summarizes_the_collections_with_the_collection_as_unit(tmp_pa
     assert len(data["provenance"]["stable_grasp_model"]["sha256"]) == 64
     text = (tmp_path / "replicate.txt").read_text()
     assert "Nadeau-Bengio" in text and "Provenance" in text and "tennis_ball/tea_box" in text
+    assert "YCB only, stabilized" in text
     assert json.loads((tmp_path / "replicate.json").read_text())["collections"] == data["collections"]
 
 
@@ -206,7 +212,7 @@ def test_a_killed_replicate_resumes_without_redoing_a_finished_collection(tmp_pa
     # a third run changes nothing and says so; another --trials in the same folder is refused
     again = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0 and again.stdout.count("finished before") == 2
-    assert "24 trials left" not in again.stdout and "0 trials left of 48" in again.stdout
+    assert "24 trials left" not in again.stdout and "no trial left of 48" in again.stdout
     refused = subprocess.run([*argv[:-2], "--trials", "5", "--out", str(out)], env=env, capture_output=True,
                              text=True, timeout=300)
     assert refused.returncode == 2 and "trials=4, not 5" in refused.stderr

@@ -8,7 +8,8 @@ evaluated as `workbench reproduce` does (`DIR/seed-<s>/dataset.parquet` and `rep
 the collection as the unit:
 
 - `summary/<condition>/<feature set>`: the mean over the collections of Table I's accuracy and its 95 % t
-  interval (`mean_ci95`);
+  interval (`mean_ci95`); `ycb_only/<condition>/<feature set>` the same for Table II (the YCB objects alone), when
+  every collection holds them;
 - `difference/<feature set>`: stabilized minus benchmark, mean, 95 % t interval and the paired t-test's p across
   collections (`paired_t`), beside each collection's corrected resampled t-test (Nadeau and Bengio 2003,
   `corrected_resampled_t`) over `cv_repeats` repeated 4-fold splits within it;
@@ -261,6 +262,11 @@ def _estimate(settings: ReplicateSettings, out: Path, trial_fn: Any, config: Any
     done = sum(completed_trials(out / f"seed-{s}" / "dataset.parquet") for s in settings.seeds)
     left = settings.collections * per_collection - done
     workers = settings.workers or os.cpu_count() or 1
+    if left == 0:
+        echo(f"expected run time: no trial left of {settings.collections * per_collection}; each collection's "
+             "finished report is read back")
+        return {"trials_left": 0, "trials_total": settings.collections * per_collection, "per_trial_s": None,
+                "workers": workers, "trials_s": 0.0}
     per_trial, trials_s = expected_run_s(trial_fn, keys[0], trial_seed(settings.seed_base, keys[0], 0), config=config,
                                          trials_left=left, workers=workers)
     echo(f"expected run time: about {duration_text(trials_s)} for the {left} trials left of "
@@ -350,6 +356,10 @@ def summarize(reports: Sequence[Mapping[str, Any]], settings: ReplicateSettings)
     from workbench.learning.paper_confusions import aggregate_paper_confusions
 
     summary = {c: {n: mean_ci95([r[c][n]["mean"] for r in reports]) for n in FEATURE_SETS} for c in CONDITIONS}
+    # Table II (the YCB objects alone) as the paper has it, when every collection has it (not a subset without YCB)
+    ycb = [r.get("ycb_only") or {} for r in reports]
+    ycb_only = {c: {n: mean_ci95([y[c][n]["mean"] for y in ycb]) for n in FEATURE_SETS}
+                for c in CONDITIONS if all(n in y.get(c, {}) for y in ycb for n in FEATURE_SETS)}
     difference = {}
     for n in FEATURE_SETS:
         s = [r["stabilized"][n]["mean"] for r in reports]
@@ -361,9 +371,10 @@ def summarize(reports: Sequence[Mapping[str, Any]], settings: ReplicateSettings)
             {"seed": r["replicate"]["seed"], **{k: r["replicate"]["repeated_cv"][n][k]
                                                 for k in ("mean", "t", "p", "df", "n_splits")}} for r in reports]
         difference[n] = entry
-    return {"collections": [r["replicate"]["seed"] for r in reports], "summary": summary, "difference": difference,
+    return {"collections": [r["replicate"]["seed"] for r in reports], "summary": summary, "ycb_only": ycb_only,
+            "difference": difference,
             "paper_confusions": aggregate_paper_confusions([r["paper_confusions"] for r in reports]),
-            "settings": asdict(settings)}
+            "paper": reports[0].get("paper"), "settings": asdict(settings)}
 
 
 def replicate(settings: ReplicateSettings, *, out: str | os.PathLike, trial_fn: Any = None, config: Any = None,
@@ -423,11 +434,14 @@ def format_replicate(data: Mapping[str, Any]) -> str:
     lines = [f"Replicate: {len(seeds)} independent collections (seeds {', '.join(map(str, seeds))}); accuracy (%) of "
              "Table I, mean and 95 % t interval over the collections", ""]
     names = list(data["difference"])
-    lines.append(f"{'':12}" + "".join(f"{FEATURE_SET_LABELS[n]:>22}" for n in names))
-    for c, per_set in data["summary"].items():
+    rows = [(c, per_set) for c, per_set in data["summary"].items()]
+    rows += [(f"YCB only, {c}", per_set) for c, per_set in (data.get("ycb_only") or {}).items()]
+    width = max(12, *(len(c) + 1 for c, _ in rows))
+    lines.append(" " * width + "".join(f"{FEATURE_SET_LABELS[n]:>22}" for n in names))
+    for c, per_set in rows:
         cells = [f"{100 * e['mean']:.1f} [{100 * e['ci95'][0]:.1f}, {100 * e['ci95'][1]:.1f}]"
                  for e in (per_set[n] for n in names)]
-        lines.append(f"{c:12}" + "".join(f"{x:>22}" for x in cells))
+        lines.append(f"{c:{width}}" + "".join(f"{x:>22}" for x in cells))
     lines += ["", "Stabilized minus benchmark (points): mean [95 % t interval]; p of the paired t across collections "
               "(the unit: a collection); Nadeau-Bengio corrected resampled t within each collection "
               f"({data['settings']['cv_repeats']} repeats of 4-fold CV): p per collection"]
