@@ -36,6 +36,11 @@ class GridSDF:
     value at the nearest grid point plus their distance to the grid box, which never under-estimates how far
     they are from the object (the grid reaches `padding_m` beyond the mesh's bounds).
 
+    Attributes:
+        lipschitz_bound: a proven bound on the interpolated distance's slope (the largest node differences along
+            each axis over the step, with the box's distance added beyond it; about 2 for the catalog's meshes):
+            |distance(p) - distance(q)| <= lipschitz_bound |p - q| (`workbench.objects.sdf.SDF`).
+
     Args:
         mesh: a closed (watertight) trimesh.Trimesh in the object's frame (m).
         spacing_m: grid step (m); None picks the step that puts about `max_points` nodes on the grid.
@@ -98,25 +103,37 @@ class GridSDF:
             [v[:-1, :-1, :-1], v[1:, :-1, :-1], v[:-1, 1:, :-1], v[1:, 1:, :-1],
              v[:-1, :-1, 1:], v[1:, :-1, 1:], v[:-1, 1:, 1:], v[1:, 1:, 1:]], axis=0).reshape(8, -1))
         self._cell_strides = ((shape[1] - 1) * (shape[2] - 1), shape[2] - 1)
+        self._cell_strides_row = np.array([*self._cell_strides, 1], dtype=np.intp)
         self._last_cell = (np.asarray(self.shape) - 2)[:, None]
         self._lower_col = lo[:, None]
         self._upper_col = self._upper[:, None]
+        # The trilinear interpolant's slope along x within a cell is a weighted mean (weights >= 0, summing to 1)
+        # of the cell's 4 node differences along x over the step, so |df/dx| <= max |v[i+1] - v[i]| / h over the
+        # grid, and likewise along y and z: |grad f| <= g. Beyond the grid box the distance is f(P q) + |q - P q|
+        # (P the projection onto the box, firmly non-expansive: |P q - P r|^2 + |(q - P q) - (r - P r)|^2 <=
+        # |q - r|^2), so by Cauchy-Schwarz the whole function is sqrt(g^2 + 1)-Lipschitz.
+        slopes = [float(np.abs(np.diff(v, axis=k)).max()) / spacing_m for k in range(3)]
+        self.lipschitz_bound = float(np.sqrt(slopes[0] ** 2 + slopes[1] ** 2 + slopes[2] ** 2 + 1.0))
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         q = as_points(points_m).T  # (3, n) coordinate rows
         clamped = np.minimum(np.maximum(q, self._lower_col), self._upper_col)
         out = q - clamped
-        beyond = np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
         u = (clamped - self._lower_col) * (1.0 / self.spacing_m)
         i0 = np.minimum(u.astype(np.intp), self._last_cell)  # u >= 0: truncation is the floor
         f = u - i0
-        cell = i0[0] * self._cell_strides[0] + i0[1] * self._cell_strides[1] + i0[2]
+        cell = self._cell_strides_row @ i0  # integer arithmetic: exact, one call for the three axes
         c = np.take(self._corners_t, cell, axis=1)  # (8, n): corners in x-fastest order
         lo_x = c[0::2]
         cx = lo_x + (c[1::2] - lo_x) * f[0]  # (4, n): along x
         lo_y = cx[0::2]
         cy = lo_y + (cx[1::2] - lo_y) * f[1]  # (2, n): along y
-        return cy[0] + (cy[1] - cy[0]) * f[2] + beyond
+        inside = cy[0] + (cy[1] - cy[0]) * f[2]
+        if not out.any():
+            # every point within the grid box (a fingertip's cover points, nearly always): the distance to the box
+            # is +0.0 for each, and adding it is adding +0.0, done in one step
+            return inside + 0.0
+        return inside + np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
 
 
 #: Within this distance of the surface (m), `nearest_triangle_distance` is exact; beyond it the value may exceed

@@ -52,11 +52,20 @@ MESH_GRID_SPACING_M = 0.0015
 
 
 class SDF(Protocol):
-    """Signed distance of a shape in its own frame (m, negative inside)."""
+    """Signed distance of a shape in its own frame (m, negative inside).
+
+    An SDF may also have `lipschitz_bound`: a proven bound L on how fast its computed distance changes,
+    |distance(p) - distance(q)| <= L |p - q| (1 for an exact distance), or None where none is proven; a fingertip
+    read uses it to skip the cover points that provably cannot touch (`workbench.sim.tactile.Fingertip`).
+    """
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         """Signed distance (m), shape (n,), of points (n, 3) in the object's frame (m)."""
         ...
+
+
+#: The Lipschitz bound of an exact signed distance: it changes by at most 1 m per m.
+EXACT_LIPSCHITZ = 1.0
 
 
 @dataclass(frozen=True)
@@ -65,6 +74,9 @@ class SphereSDF:
 
     radius_m: float
     centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    #: an exact distance: 1-Lipschitz
+    lipschitz_bound = EXACT_LIPSCHITZ
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         d = as_points(points_m) - np.asarray(self.centre_m)
@@ -76,6 +88,9 @@ class BoxSDF:
     """A box of half extents `half_m` centred at the origin, axes along the frame's (exact)."""
 
     half_m: tuple[float, float, float]
+
+    #: an exact distance: 1-Lipschitz
+    lipschitz_bound = EXACT_LIPSCHITZ
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         q = np.abs(as_points(points_m)) - np.asarray(self.half_m)
@@ -89,6 +104,9 @@ class CylinderSDF:
 
     radius_m: float
     height_m: float
+
+    #: an exact distance: 1-Lipschitz
+    lipschitz_bound = EXACT_LIPSCHITZ
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         p = as_points(points_m)
@@ -108,6 +126,9 @@ class EllipsoidSDF:
 
     semi_m: tuple[float, float, float]
     centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    #: None: the first-order estimate is not an exact distance, and no bound on its slope is proven
+    lipschitz_bound = None
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         p = as_points(points_m) - np.asarray(self.centre_m)
@@ -142,6 +163,9 @@ class CupSDF:
         qr, qz = np.abs(r - rc) - hr, np.abs(z - zc) - hz
         return np.hypot(np.maximum(qr, 0.0), np.maximum(qz, 0.0)) + np.minimum(np.maximum(qr, qz), 0.0)
 
+    #: the minimum of two exact (1-Lipschitz) distances in (r, z), and (x, y, z) -> (r, z) is 1-Lipschitz
+    lipschitz_bound = EXACT_LIPSCHITZ
+
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         p = as_points(points_m)
         r, z = np.hypot(p[:, 0], p[:, 1]), p[:, 2]
@@ -157,6 +181,13 @@ class UnionSDF:
     """The union of shapes: the minimum of their distances (exact outside; inside, within the parts' error)."""
 
     parts: tuple
+
+    @property
+    def lipschitz_bound(self) -> float | None:
+        """The largest of the parts' bounds (a minimum of L-Lipschitz functions is L-Lipschitz); None if a part
+        has none."""
+        bounds = [getattr(part, "lipschitz_bound", None) for part in self.parts]
+        return None if any(b is None for b in bounds) else max(bounds)
 
     def distance(self, points_m: np.ndarray) -> np.ndarray:
         p = as_points(points_m)
@@ -262,5 +293,5 @@ def sdf_for(spec) -> SDF:
 
 __all__ = ["SDF", "SphereSDF", "BoxSDF", "CylinderSDF", "EllipsoidSDF", "CupSDF", "UnionSDF", "GridSDF",
            "compound_parts_from_urdf", "nearest_triangle_distance", "cached_grid_sdf", "grid_cache_key",
-           "object_mesh", "sdf_for", "BULLET_MESH_MARGIN_M", "EXACT_BAND_M"]
+           "object_mesh", "sdf_for", "BULLET_MESH_MARGIN_M", "EXACT_BAND_M", "EXACT_LIPSCHITZ"]
 
