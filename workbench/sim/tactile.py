@@ -53,17 +53,19 @@ module reads a fingertip in a PyBullet scene (`Fingertip`, `ObjectGeometry`) and
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 
 import numpy as np
 
 from workbench.core.bullet import pybullet as p
+from workbench.objects.grid_sdf import GridSDF
 from workbench.sim.taxel_response import (PROBE_BOX_HALF_M, PROBES, Imperfections, calibration_counts_per_n,
                                           cell_intrusion, fallback_loads, finalize_counts, force_estimate_n,
                                           force_vector_counts, object_points, pad_probe_pose, pressure_loads,
                                           probe_counts, responses_from_loads, sparse_loads, taxel_responses)
-from workbench.sim.taxel_response import _sparse_loads
+from workbench.sim.taxel_response import _loads_at, _sparse_loads
 from workbench.sim.taxels import (CALIBRATION_SPHERE_RADIUS_M, CALIBRATION_STIFFNESS_N_PER_M, CAP_CENTER_X_M,
                                   COVER_RADIUS_M, MAX_COUNTS, N_TAXELS, PAD_POINT_TAXEL_M, PAD_START_X_M, PAD_TAXELS,
                                   SENSOR_RADIUS_M,
@@ -80,6 +82,14 @@ __all__ = ["CALIBRATION_SPHERE_RADIUS_M", "CALIBRATION_STIFFNESS_N_PER_M", "CAP_
 
 
 _POSE_BITS = struct.Struct("7d")
+#: The SDFs whose reads skip the cover points that provably cannot be loaded (`Fingertip._culled_loads`): the
+#: grid's, whose distance costs about 0.05 us a point beyond its fixed cost; the analytic SDFs cost too little per
+#: point for the cull's bookkeeping to pay (measured with `workbench bench --only tactile`: a held tennis ball read
+#: 94 us without, 106 us with it).
+CULLED_SDFS = (GridSDF,)
+#: Slack (m) of the cull's test, far above the rounding of the distances and the poses (about 1e-17 m): a point is
+#: skipped only when its lower bound clears the loading threshold by this much.
+CULL_SLACK_M = 1e-9
 
 
 @dataclass(frozen=True)
@@ -166,6 +176,15 @@ class Fingertip:
         self._geo = sensor_geometry(config)
         self._spacing_m = config.sample_spacing_m
         self._gain = config.gain_counts_per_n
+        # the cull (`_culled_loads`): a point is loaded when its intrusion -sdf exceeds -spacing / 2, so one whose
+        # signed distance is at least spacing / 2 (plus a slack) provably is not
+        self._cull_above_m = 0.5 * config.sample_spacing_m + CULL_SLACK_M
+        # the farthest sample point from the link's origin (m), a little enlarged against rounding: a change da of
+        # the link -> object rotation moves a point by at most |da|_F times this
+        self._reach_m = float(np.sqrt((self._geo.points_link_m ** 2).sum(axis=1)).max()) * (1.0 + 1e-9)
+        # body -> (its ObjectGeometry, a lower bound (n,) of each sample point's signed distance at the last
+        # evaluated pose, that pose's rotation (3, 3) and offset (3,) link -> object frame)
+        self._bounds: dict = {}
         #: how many times a body was felt through the fallback patch (force without geometric intrusion) since
         #: this fingertip was built, over all its reads: a count only, it changes no response
         self.fallbacks = 0
@@ -206,8 +225,12 @@ class Fingertip:
                 # sample points: link frame -> world -> object frame, in one affine map
                 a = rot_ow_t @ rot_lw
                 b = rot_ow_t @ (origin - org_ow)
-                sdf = g.sdf.distance((a @ geo.points_link_t + b[:, None]).T)
-                sparse = _sparse_loads(-sdf, force, self._spacing_m, geo.areas_m2)
+                lipschitz = getattr(g.sdf, "lipschitz_bound", None) if isinstance(g.sdf, CULLED_SDFS) else None
+                if lipschitz is None:
+                    sdf = g.sdf.distance((a @ geo.points_link_t + b[:, None]).T)
+                    sparse = _sparse_loads(-sdf, force, self._spacing_m, geo.areas_m2)
+                else:
+                    sparse = self._culled_loads(body, g, lipschitz, a, b, force)
             if sparse is None:
                 # the solver's margin (or a body without geometry): a patch at the force-weighted contact point
                 pts_w = np.array([c[5] for c in cps])
@@ -220,6 +243,38 @@ class Fingertip:
                 idx, loads = sparse
                 out += self._gain * (loads @ geo.blur_t[idx])
         return out
+
+    def _culled_loads(self, body: int, g: ObjectGeometry, lipschitz: float, a: np.ndarray, b: np.ndarray,
+                      force: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """`_sparse_loads` of the body at the link -> object map (a, b), evaluating its SDF only at the points that
+        may be loaded; the same loaded indices, intrusions and loads, bit for bit.
+
+        Each point keeps a lower bound of its signed distance. The SDF is L-Lipschitz (`lipschitz`), and the map
+        moved every point by at most |a - a'|_F R + |b - b'| (R the farthest point from the link's origin) since
+        the last evaluation (a', b'), so each bound drops by L times that; the points whose bound stays at or above
+        spacing / 2 (plus a slack) cannot be loaded and are skipped, the others are evaluated and their bounds
+        become their distances. The points evaluated are a subset of the cover's in ascending order, mapped by the
+        same matrix product column by column, so each gets the bits the full evaluation gives it.
+        """
+        geo = self._geo
+        entry = self._bounds.get(body)
+        if entry is None or entry[0] is not g:
+            lower = np.full(len(geo.areas_m2), -np.inf)
+        else:
+            _, lower, a_prev, b_prev = entry
+            da, db = (a - a_prev).ravel().tolist(), (b - b_prev).tolist()
+            move = (math.sqrt(sum(x * x for x in da)) * self._reach_m
+                    + math.sqrt(db[0] * db[0] + db[1] * db[1] + db[2] * db[2]))
+            lower = lower - lipschitz * move * (1.0 + 1e-9)
+        todo = np.flatnonzero(~(lower >= self._cull_above_m))  # NaN bounds are evaluated
+        sdf = g.sdf.distance((a @ geo.points_link_t[:, todo] + b[:, None]).T)
+        lower[todo] = sdf
+        self._bounds[body] = (g, lower, a, b)
+        intrusion = -sdf
+        hit = intrusion > -0.5 * self._spacing_m
+        if not hit.any():
+            return None
+        return _loads_at(todo[hit], intrusion[hit], force, self._spacing_m, geo.areas_m2)
 
     def read(self, other_body: int | None = None, rng: np.random.Generator | None = None) -> np.ndarray:
         """The 12 taxel responses (raw counts, 0..255), shape (12,).

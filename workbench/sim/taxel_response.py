@@ -62,7 +62,16 @@ def _sparse_loads(intrusion_m: np.ndarray, normal_force_n: float, spacing_m: flo
     idx = np.flatnonzero(intrusion_m > -0.5 * spacing_m)
     if idx.size == 0:
         return None
-    weight = cell_intrusion(intrusion_m[idx], spacing_m) * areas_m2[idx]
+    return _loads_at(idx, intrusion_m[idx], normal_force_n, spacing_m, areas_m2)
+
+
+def _loads_at(idx: np.ndarray, intrusion_m: np.ndarray, normal_force_n: float, spacing_m: float,
+              areas_m2: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """`_sparse_loads` from the loaded points already found: their indices (ascending) and their intrusions (m).
+
+    A fingertip read that culls the cover's unloaded points (`workbench.sim.tactile.Fingertip`) hands over the
+    same indices and intrusions, in the same order, as the full search would: the loads come out bit for bit."""
+    weight = cell_intrusion(intrusion_m, spacing_m) * areas_m2[idx]
     total = weight.sum()
     if not total > 0:
         return None
@@ -249,4 +258,10 @@ def _calibration(ideal: TactileConfig) -> float:
 
 def force_estimate_n(counts: np.ndarray, config: TactileConfig) -> np.ndarray:
     """The paper's fingertip force f = ||sum_i s_i n_i||, in newtons; counts shape (..., 12) -> (...)."""
-    return np.linalg.norm(force_vector_counts(counts), axis=-1) / calibration_counts_per_n(config)
+    v = force_vector_counts(counts)
+    if v.ndim == 1:
+        # one fingertip (every observation): np.linalg.norm's arithmetic on floats, (x x + y y) + z z summed
+        # left to right, then the square root (the same bits, without its dispatch)
+        x, y, z = v.tolist()
+        return np.float64(math.sqrt(x * x + y * y + z * z)) / calibration_counts_per_n(config)
+    return np.linalg.norm(v, axis=-1) / calibration_counts_per_n(config)
