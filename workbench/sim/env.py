@@ -46,6 +46,8 @@ __all__ = ["ANTIPODAL", "CARRIES_WEIGHT", "FINGERTIP_ORDER", "FITS", "HAND_OSCIL
            "Observation", "PhysicsDiverged", "pinch_is_antipodal"]
 
 FINGERTIP_ORDER = ("thumb", "index", "middle", "ring", "little")
+#: The pad point in the fingertip link's frame (m), computed once as `_contact_point` computed it at every read
+_PAD_POINT_LINK_M = tactile.TAXEL_TO_LINK @ PAD_POINT_TAXEL_M
 #: Ground-truth object positions kept for `info()["recent_object_positions_m"]` (control ticks).
 RECENT_TICKS = 20
 
@@ -307,11 +309,14 @@ class HandEnv:
         enc = hand.encoders_deg(self.encoder_rng)
         # the hand's pose as the robot computes it: forward kinematics from its encoders and motor angles
         q = hand.sensed_angles_rad(enc)
-        chains = {f: hand.finger_link_poses(f, q) for f in PINCH_FINGERS}
+        chains = hand.fingers_link_poses(PINCH_FINGERS, q)
         contact = {f: self._contact_point(chains[f][3], taxels.get(f)) for f in PINCH_FINGERS}
         a, b = chains["thumb"][1][0], chains["middle"][1][0]
         alpha = object_position_rad(a, b, contact["thumb"], contact["middle"])
-        d = float(np.linalg.norm(contact["thumb"] - contact["middle"]))
+        # np.linalg.norm's arithmetic on a 3-vector, on floats: (x x + y y) + z z, then the square root
+        (x0, y0, z0), (x1, y1, z1) = contact["thumb"].tolist(), contact["middle"].tolist()
+        dx, dy, dz = x0 - x1, y0 - y1, z0 - z1
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
         motors = hand.motor_positions()
         return Observation(time_s=w.time_s, taxels_counts=taxels, force_n=force, encoders_deg=enc,
                            motor_positions_rad=np.array([motors[m] for m in MOTORS]),
@@ -325,8 +330,9 @@ class HandEnv:
         (or the fingertip was not read)."""
         pos, rot = fingertip_pose
         total = counts.sum() if counts is not None else 0.0
-        local = (counts @ tactile.TAXEL_POSITIONS_M) / total if total > 0 else PAD_POINT_TAXEL_M
-        return pos + rot @ (tactile.TAXEL_TO_LINK @ local)
+        if not total > 0:
+            return pos + rot @ _PAD_POINT_LINK_M
+        return pos + rot @ (tactile.TAXEL_TO_LINK @ ((counts @ tactile.TAXEL_POSITIONS_M) / total))
 
     def info(self) -> dict:
         """Ground truth, never a sense: the object's pose and speed, its positions over the last control ticks,

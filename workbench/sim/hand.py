@@ -43,6 +43,12 @@ __all__ = ["COUPLING", "ELASTIC_MOTORS", "ENCODER_CHANNELS", "FINGERS", "FINGERT
            "MotorModelConfig", "TendonConfig"]
 
 
+#: (joint, motor, ratio) of the joints a position motor drives stiffly (not through tendons), in `MOTORS` order
+_STIFF_JOINTS = tuple((joint, motor, ratio) for motor in MOTORS if motor not in VOLTAGE_MOTORS
+                      and motor not in ELASTIC_MOTORS for joint, ratio in COUPLING[motor])
+_UNACTUATED_ZERO = {j: 0.0 for j in UNACTUATED}
+
+
 class Hand:
     """The hand loaded into a PyBullet client, with motor-level commands.
 
@@ -78,6 +84,15 @@ class Hand:
         # the palm's link frame, where loadURDF put it (getBasePositionAndOrientation gives its centre of mass)
         self._base_pose = (np.array(base_position_m, dtype=float),
                            np.array(p.getMatrixFromQuaternion(base_orientation_xyzw)).reshape(3, 3))
+        # the first step down each finger's chain that does not depend on its angle, computed once with the same
+        # expressions `finger_link_poses` applies (so the same bits): link 0's position and the base rotation
+        # times its fixed rotation
+        base_pos, base_rot = self._base_pose
+        self._chain_start = {}
+        for finger in FINGERTIP_LINK:
+            xyz, r0 = self._origins[f"{finger}_0"]
+            self._chain_start[finger] = (base_pos + base_rot @ xyz, base_rot @ r0)
+        self._chain_stacks: dict = {}  # fingers -> their links' stacked fixed offsets and rotations
         # Per-finger link sets, for contact queries (palm = -1 belongs to none).
         self.finger_links: dict[str, tuple[int, ...]] = {
             f: tuple(self.joint_index[f"{f}_{k}"] for k in range(4)) for f in FINGERTIP_LINK
@@ -326,10 +341,11 @@ class Hand:
             rng: the noise stream (`EncoderConfig.noise_deg`); None reads without noise (quantized still).
         """
         states = p.getJointStates(self.body, self._encoder_joints, physicsClientId=self.client)
-        deg = [math.degrees(s[0]) for s in states]
         cfg = self.config.encoder
         if rng is not None and cfg.noise_deg > 0:
-            deg = [d + n for d, n in zip(deg, rng.normal(0.0, cfg.noise_deg, len(deg)).tolist())]
+            deg = [math.degrees(s[0]) + n for s, n in zip(states, rng.normal(0.0, cfg.noise_deg, len(states)).tolist())]
+        else:
+            deg = [math.degrees(s[0]) for s in states]
         if cfg.levels:
             top = cfg.levels - 1
             deg = [lo + step * min(max(round((d - lo) / step), 0), top)
@@ -339,12 +355,11 @@ class Hand:
     def sensed_angles_rad(self, enc_deg: np.ndarray) -> dict[str, float]:
         """What the robot knows of its joint angles (rad): the 15 encoder channels (deg, `ENCODER_CHANNELS`
         order), the position motors' own angles for the joints they drive stiffly, and 0 for the fixed middle_0."""
-        q = {c: math.radians(v) for c, v in zip(ENCODER_CHANNELS, enc_deg)}
-        for motor in MOTORS:
-            if motor not in VOLTAGE_MOTORS and motor not in ELASTIC_MOTORS:
-                for joint, ratio in COUPLING[motor]:
-                    q[joint] = self.position_targets[motor] * ratio
-        q.update({j: 0.0 for j in UNACTUATED})
+        q = {c: math.radians(v) for c, v in zip(ENCODER_CHANNELS, np.asarray(enc_deg, dtype=float).tolist())}
+        targets = self.position_targets
+        for joint, motor, ratio in _STIFF_JOINTS:
+            q[joint] = targets[motor] * ratio
+        q.update(_UNACTUATED_ZERO)
         return q
 
     def finger_link_pose(self, finger: str, k: int, q_rad: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -359,17 +374,54 @@ class Hand:
                           up_to: int = 3) -> list[tuple[np.ndarray, np.ndarray]]:
         """`finger_link_pose` of links `<finger>_0` .. `<finger>_<up_to>` in one pass down the chain: each link's
         pose is computed once (the same arithmetic, so the same bits, as one `finger_link_pose` call per link)."""
-        pos, rot = self._base_pose
+        pos, rot_r0 = self._chain_start[finger]  # pos + rot @ xyz and rot @ r0 of link 0, once
         out = []
         rz = np.eye(3)  # the joint's rotation about its z, filled in place (a nested-list array costs more)
         for j in range(up_to + 1):
             name = f"{finger}_{j}"
-            xyz, r0 = self._origins[name]
             c, s = math.cos(q_rad[name]), math.sin(q_rad[name])
             rz[0, 0], rz[0, 1], rz[1, 0], rz[1, 1] = c, -s, s, c
-            pos = pos + rot @ xyz
-            rot = rot @ r0 @ rz
+            if j:
+                xyz, r0 = self._origins[name]
+                pos = pos + rot @ xyz
+                rot = rot @ r0 @ rz
+            else:
+                rot = rot_r0 @ rz
             out.append((pos, rot))
+        return out
+
+    def fingers_link_poses(self, fingers: tuple[str, ...],
+                           q_rad: dict[str, float]) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
+        """`finger_link_poses` of links 0..3 of several fingers at once: finger -> [(position (3,) m, rotation
+        (3, 3))] per link. The fingers' chains go down together as stacked matrix products, which numpy computes
+        one matrix at a time with the same routine as a single product: the same bits as one `finger_link_poses`
+        per finger, in fewer calls (`HandEnv.observe` computes the thumb's and the middle finger's at every tick).
+        """
+        stacks = self._chain_stacks.get(fingers)
+        if stacks is None:
+            start_pos = np.stack([self._chain_start[f][0] for f in fingers])
+            start_rot = np.stack([self._chain_start[f][1] for f in fingers])
+            links = [(np.stack([self._origins[f"{f}_{j}"][0] for f in fingers])[:, :, None],
+                      np.stack([self._origins[f"{f}_{j}"][1] for f in fingers])) for j in (1, 2, 3)]
+            stacks = self._chain_stacks[fingers] = (start_pos, start_rot, links)
+        pos, rot, links = stacks
+        n = len(fingers)
+        rz = np.zeros((n, 3, 3))
+        rz[:, 2, 2] = 1.0
+        out: dict[str, list] = {f: [] for f in fingers}
+        for j in range(4):
+            for i, f in enumerate(fingers):
+                a = q_rad[f"{f}_{j}"]
+                c, s = math.cos(a), math.sin(a)
+                rz[i, 0, 0], rz[i, 0, 1], rz[i, 1, 0], rz[i, 1, 1] = c, -s, s, c
+            if j:
+                xyz, r0 = links[j - 1]
+                pos = pos + (rot @ xyz)[:, :, 0]
+                rot = rot @ r0 @ rz
+            else:
+                rot = rot @ rz
+            for i, f in enumerate(fingers):
+                out[f].append((pos[i], rot[i]))
         return out
 
     def fingertip_reach_m(self, finger: str) -> float:

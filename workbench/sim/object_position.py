@@ -20,10 +20,17 @@ def object_position_rad(a_m: np.ndarray, b_m: np.ndarray, contact_thumb_m: np.nd
     joint axes), O the midpoint of A and B; alpha_o is the angle between OC_o and OB. It grows as the object moves
     from the middle finger's side towards the thumb's. All points in one frame (world), metres.
     """
-    o = (np.asarray(a_m) + np.asarray(b_m)) / 2.0
-    c = (np.asarray(contact_thumb_m) + np.asarray(contact_middle_m)) / 2.0
-    ob, oc = np.asarray(b_m) - o, c - o
-    (x0, x1, x2), (y0, y1, y2) = ob.tolist(), oc.tolist()
-    # np.cross's own arithmetic, written out: np.cross costs 20 us on 3-vectors, and this runs at every tick
-    cross = np.array([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0])
-    return math.atan2(float(np.linalg.norm(cross)), float(ob @ oc))  # the C library's: CPU-independent (libm.py)
+    # numpy's arithmetic written out on floats (the same operations in the same order, so the same bits): np.cross
+    # costs 20 us on 3-vectors, np.linalg.norm and the dot product several, and this runs at every tick
+    (a0, a1, a2), (b0, b1, b2) = _xyz(a_m), _xyz(b_m)
+    (t0, t1, t2), (m0, m1, m2) = _xyz(contact_thumb_m), _xyz(contact_middle_m)
+    o0, o1, o2 = (a0 + b0) / 2.0, (a1 + b1) / 2.0, (a2 + b2) / 2.0
+    x0, x1, x2 = b0 - o0, b1 - o1, b2 - o2  # OB
+    y0, y1, y2 = (t0 + m0) / 2.0 - o0, (t1 + m1) / 2.0 - o1, (t2 + m2) / 2.0 - o2  # OC
+    c0, c1, c2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+    # |OB x OC| and OB . OC summed left to right, as numpy's norm and dot of 3-vectors do
+    return math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), x0 * y0 + x1 * y1 + x2 * y2)  # the C library's atan2
+
+
+def _xyz(v) -> list[float]:
+    return np.asarray(v, dtype=float).tolist()
