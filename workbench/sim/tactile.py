@@ -84,8 +84,8 @@ __all__ = ["CALIBRATION_SPHERE_RADIUS_M", "CALIBRATION_STIFFNESS_N_PER_M", "CAP_
 _POSE_BITS = struct.Struct("7d")
 #: The SDFs whose reads skip the cover points that provably cannot be loaded (`Fingertip._culled_loads`): the
 #: grid's, whose distance costs about 0.05 us a point beyond its fixed cost; the analytic SDFs cost too little per
-#: point for the cull's bookkeeping to pay (measured with `workbench bench --only tactile`: a held tennis ball read
-#: 94 us without, 106 us with it).
+#: point for the cull's bookkeeping (a dozen array operations) to pay: switched on for them, held reads of the tennis
+#: ball and the sponge were slower (docs/explanation/speed.md).
 CULLED_SDFS = (GridSDF,)
 #: Slack (m) of the cull's test, far above the rounding of the distances and the poses (about 1e-17 m): a point is
 #: skipped only when its lower bound clears the loading threshold by this much.
