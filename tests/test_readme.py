@@ -184,13 +184,15 @@ def _headline_table(text: str) -> tuple[str, list[str], dict[str, list[str]]]:
     return before, header, rows
 
 
-def _cell(text: str) -> tuple[float, float | None] | None:
-    """'57.3 +- 4.3' -> (57.3, 4.3); '82.5' -> (82.5, None); '' -> None."""
-    m = re.fullmatch(r"(\d+\.\d)(?:\s*\+-\s*(\d+\.\d))?(?:\s*\(.*\))?", text)
+def _cell(text: str) -> tuple[float, tuple[float, ...] | None] | None:
+    """'57.3 +- 4.3' -> (57.3, (4.3,)); '84.1 [82.0, 86.2]' -> (84.1, (82.0, 86.2)); '82.5' -> (82.5, None);
+    '' -> None."""
     if text == "":
         return None
-    assert m, f"README table cell {text!r}: expected 'mean +- std' in percent to one decimal"
-    return float(m.group(1)), (float(m.group(2)) if m.group(2) else None)
+    m = re.fullmatch(r"(\d+\.\d)(?:\s*\+-\s*(\d+\.\d)|\s*\[(\d+\.\d), (\d+\.\d)\])?", text)
+    assert m, f"README table cell {text!r}: expected 'mean +- std' or 'mean [low, high]' in percent to one decimal"
+    spread = m.group(2), m.group(3), m.group(4)
+    return float(m.group(1)), (tuple(float(x) for x in spread if x) or None)
 
 
 def test_the_readmes_accuracy_table_is_the_committed_results_it_names():
@@ -214,21 +216,22 @@ def test_the_readmes_accuracy_table_is_the_committed_results_it_names():
             name = _HEADLINE_SETS[column]
             if path[0] == "paper":
                 entry = report["paper"][path[1]][path[2]][name]
-                expected = (100 * entry[0], 100 * entry[1])
+                expected = (100 * entry[0], (100 * entry[1],))
             elif replicate.exists():
-                entry = report["summary"][path[-1]][name] if path[0] != "ycb_only" else None
-                assert entry is not None, f"README row {label!r}: replicate.json has no YCB-only summary"
-                expected = (100 * entry["mean"], None)
+                entry = report["summary"][path[-1]] if path[0] != "ycb_only" else report["ycb_only"][path[-1]]
+                expected = (100 * entry[name]["mean"], tuple(100 * x for x in entry[name]["ci95"]))
             else:
                 entry = report
                 for key in path:
                     entry = entry[key]
                 entry = entry[name]
-                expected = (100 * entry["mean"], 100 * entry["std"])
-            # as the reports print them (`workbench.core.formatting.percent`: one decimal)
+                expected = (100 * entry["mean"], (100 * entry["std"],))
+            # as the reports print them (`workbench.core.formatting.percent`: one decimal); a replicate's cells
+            # carry the 95 % interval over the collections, a report's the std over folds
             assert value[0] == float(f"{expected[0]:.1f}"), f"README {label} / {column}: {text}, results {expected[0]:.2f}"
-            if value[1] is not None and expected[1] is not None:
-                assert value[1] == float(f"{expected[1]:.1f}"), (f"README {label} / {column}: {text}, results std "
-                                                                 f"{expected[1]:.2f}")
+            if value[1] is not None:
+                assert len(value[1]) == len(expected[1]), f"README {label} / {column}: {text}, results {expected}"
+                assert value[1] == tuple(float(f"{x:.1f}") for x in expected[1]), (
+                    f"README {label} / {column}: {text}, results {expected[1]}")
             checked += 1
     assert checked >= 10, checked
