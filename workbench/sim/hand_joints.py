@@ -7,6 +7,7 @@ The coupling table is spelled out in `workbench.sim.hand`'s docstring; `workbenc
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from typing import Literal
 
@@ -57,7 +58,15 @@ FINGERTIP_LINK = {f: f"r_hand_{f}_3" for f in FINGERS}
 
 def joint_origins() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Joint suffix -> (origin position (3,) m, origin rotation (3, 3)) in the parent link's frame, from the
-    kinematic table the URDF is generated from (rpy as URDF: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    kinematic table the URDF is generated from (rpy as URDF: R = Rz(yaw) Ry(pitch) Rx(roll)).
+
+    The table is read once per process (every `Hand`, one per episode, asks for it); the arrays are shared and
+    read-only."""
+    return dict(_joint_origins())
+
+
+@functools.lru_cache(maxsize=None)
+def _joint_origins() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     out = {}
     with (paths.URDF_DIR / "icub_hand_v2_joints.csv").open() as fh:
         for r in csv.DictReader(line for line in fh if not line.startswith("#")):
@@ -69,6 +78,8 @@ def joint_origins() -> dict[str, tuple[np.ndarray, np.ndarray]]:
             rot = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                             [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                             [-sp, cp * sr, cp * cr]])
-            out[r["child"].removeprefix("r_hand_")] = (np.array([float(r["x"]), float(r["y"]), float(r["z"])]), rot)
+            xyz = np.array([float(r["x"]), float(r["y"]), float(r["z"])])
+            xyz.flags.writeable = rot.flags.writeable = False
+            out[r["child"].removeprefix("r_hand_")] = (xyz, rot)
     return out
 
