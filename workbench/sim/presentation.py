@@ -227,9 +227,36 @@ PREVIEW_COARSE_STEP_RAD = 0.04
 #: within this range (m) the gap is measured, beyond it taken as this.
 PREVIEW_SPARE_M = 0.0002
 PREVIEW_GAP_RANGE_M = 0.05
+#: The gap queries first look this far (m), and as far as PREVIEW_GAP_RANGE_M only when they find nothing: the fine
+#: steps', which start one coarse step (2.6 mm of fingertip travel) short of a touch, so that their gaps are within
+#: it, and the coarse steps', most of whose gaps are within 20 mm. A nearer threshold spares Bullet the distances
+#: of the object's parts beyond it, and a query that finds a point gives the nearest distance that the query within
+#: PREVIEW_GAP_RANGE_M gives (`within`).
+PREVIEW_FINE_LOOK_M = 0.005
+PREVIEW_COARSE_LOOK_M = 0.02
 #: A presentation's rank in the operator's search (`clear_of_hand`): no fit; only the two fingertips
 #: reach the object; and its pinch is antipodal; and the pinch also carries the object's weight.
 NO_FIT, FITS, ANTIPODAL, CARRIES_WEIGHT = 0, 1, 2, 3
+
+
+def within(points: Sequence[tuple], gap_m: float) -> list[tuple]:
+    """Of PyBullet's closest points (`getClosestPoints` tuples), those at most `gap_m` apart, in their order.
+
+    Applied to the points of one query at a threshold T, this is what the same query at any threshold t <= T
+    returns (the preview asks once where it asked at several thresholds): Bullet computes each pair of collision
+    shapes' distance the same whatever the threshold, and PyBullet keeps the points at most the threshold apart
+    (bullet3 `PhysicsServerCommandProcessor.cpp`, closest-points mode: `m_distance1 <= m_closestDistanceThreshold`).
+    The threshold only widens the shapes' bounding-box pre-tests (which pass every pair at most t apart, and leave
+    the order of the depth-first traversal over the rest), picks the closest-point rather than the contact-point
+    algorithm for a compound's child pair (for the convex shapes here both the same `btConvexConvexAlgorithm`
+    creator, without perturbation, on a fresh manifold of the same two bodies) and moves GJK's early exit
+    (`btGjkPairDetector`: it fires only once the pair is provably farther apart than the margins, the
+    contact-breaking threshold and T, so never for a pair whose distance is at most t, and until it fires both
+    queries do the same arithmetic); the capsule-sphere and capsule-capsule distances are closed forms that the
+    threshold only cuts off above it. tests/test_presentation_fast.py checks the equality on every query of
+    searches over the catalog.
+    """
+    return [cp for cp in points if cp[8] <= gap_m]
 
 
 def pinch_is_antipodal(touches: Sequence[tuple], friction: float, *, grip_n: float = 1.0,
@@ -289,12 +316,27 @@ def gap_m(w: World, finger: str) -> float:
 
 def closed_pads(hand: Hand, width_m: float) -> tuple[np.ndarray, np.ndarray]:
     """The thumb's and middle's pad points (world, m) with both proximal joints closed (kinematically, in
-    PREVIEW_STEP_RAD steps) until the pads are `width_m` apart. The hand is put back in its open pose."""
+    PREVIEW_STEP_RAD steps) until the pads are `width_m` apart. The hand is put back in its open pose.
+
+    From the second step on only the two proximal joints turn, each pad on a circle about its joint's axis, so a
+    step moves it at most its distance from the joint's origin times the step: the steps at which the pads cannot
+    be `width_m` apart yet are reset, as every step is, but not measured."""
     pose = dict(OPEN_POSE)
+    unmeasured = 0  # steps ahead at which the pads are provably farther apart than width_m
+    arms = None  # the two pads' distances from their proximal joints' origins (m), summed
     for i in range(400):
-        thumb, middle = pad_points(hand)
-        if np.linalg.norm(middle - thumb) <= width_m:
-            break
+        if unmeasured and i < 399:  # the last step is measured: its pads are the answer when none is close enough
+            unmeasured -= 1
+        else:
+            thumb, middle = pad_points(hand)
+            apart = float(np.linalg.norm(middle - thumb))
+            if apart <= width_m:
+                break
+            if i >= 1:  # the hand at rest in the pose, only the two closing motors moving from here
+                if arms is None:
+                    arms = sum(float(np.linalg.norm(pad - hand.link_pose(hand.joint_index[f"{f}_1"])[0]))
+                               for f, pad in zip(PINCH_FINGERS, (thumb, middle)))
+                unmeasured = max(0, int((apart - width_m - PREVIEW_SPARE_M) / (arms * PREVIEW_STEP_RAD)))
         for m in ("thumb_proximal", "middle_proximal"):
             pose[m] = min(hand.motor_limits[m][1], pose[m] + PREVIEW_STEP_RAD)
         if i == 0:  # every joint at rest in the pose once, then only the two closing motors move
@@ -369,17 +411,34 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
     reach = {f: hand.fingertip_reach_m(f) for f in PINCH_FINGERS}
     hand.reset(OPEN_POSE)
 
-    def near(link: int, gap_m: float) -> bool:
-        return bool(p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c))
+    def near(link: int, gap_m: float) -> list:
+        """The link's closest points to the object at most gap_m apart (PyBullet's tuples): none when clear."""
+        return p.getClosestPoints(obj, hand.body, gap_m, linkIndexB=link, physicsClientId=c)
 
     def any_near(links: frozenset, gap_m: float) -> bool:
         """Whether any of these links is within gap_m of the object: one query of the whole hand, the
         same pairs as one query per link."""
         return any(cp[4] in links for cp in p.getClosestPoints(obj, hand.body, gap_m, physicsClientId=c))
 
-    def gap(link: int) -> float:
-        cps = p.getClosestPoints(obj, hand.body, PREVIEW_GAP_RANGE_M, linkIndexB=link, physicsClientId=c)
+    def gap(link: int, look_m: float = PREVIEW_GAP_RANGE_M) -> float:
+        """The link's distance to the object as a query within PREVIEW_GAP_RANGE_M measures it (the range when
+        farther): from a query within look_m when that finds a point (the same nearest distance, `within`)."""
+        cps = p.getClosestPoints(obj, hand.body, look_m, linkIndexB=link, physicsClientId=c)
+        if not cps and look_m < PREVIEW_GAP_RANGE_M:
+            cps = p.getClosestPoints(obj, hand.body, PREVIEW_GAP_RANGE_M, linkIndexB=link, physicsClientId=c)
         return min((cp[8] for cp in cps), default=PREVIEW_GAP_RANGE_M)
+
+    def look(tip: int, step: float) -> tuple[list, float | None]:
+        """At the fingertip's pose, what the scan asks: its points on the object (at most 0 apart, as `near` gives
+        them) and, when there are none, its gap (`gap`; None: not asked yet). A fine step's fingertip is within a
+        coarse step of its touch, and one query within PREVIEW_FINE_LOOK_M answers both (`within`); a coarse
+        step's, often far from the object, asks for the touch alone first."""
+        if step == PREVIEW_STEP_RAD:
+            cps = near(tip, PREVIEW_FINE_LOOK_M)
+            if cps:
+                return within(cps, 0.0), min(cp[8] for cp in cps)
+            return [], gap(tip)
+        return near(tip, 0.0), None
 
     def deepest(link: int):
         """The link's deepest point on the object (PyBullet's closest-point tuple); None when apart."""
@@ -391,22 +450,35 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
         Returns the presentation's rank: NO_FIT, FITS, ANTIPODAL or CARRIES_WEIGHT."""
         pose = dict(OPEN_POSE)
         # only the two proximal motors move in the preview: the rest of the hand stays as the search's first
-        # reset left it, open
+        # reset left it, open. Every reset is the step-by-step scan's own, at the angles its gaps give: the
+        # physics after the search depends on each of them (each moves the links' bounding boxes in Bullet's
+        # broadphase), not only on where the hand ends up; the queries, which change nothing, are what is saved
         for f in PINCH_FINGERS:
             hand.reset_motor(f"{f}_proximal", pose[f"{f}_proximal"])
-        if any(near(hand.fingertip_links[f], 0.001) for f in PINCH_FINGERS):
-            return NO_FIT  # handed between the open fingertips, not against one (it would start pressed)
+        # each fingertip's points within PREVIEW_GAP_RANGE_M at the open pose answer its 1 mm clearance, and the
+        # first step of its closing: touch and gap (closing the other finger moves neither it nor the object)
+        opened = {}
+        for f in PINCH_FINGERS:
+            opened[f] = near(hand.fingertip_links[f], PREVIEW_GAP_RANGE_M)
+            if within(opened[f], 0.001):
+                return NO_FIT  # handed between the open fingertips, not against one (it would start pressed)
+        touch = {}
         for f in PINCH_FINGERS:
             motor, tip = f"{f}_proximal", hand.fingertip_links[f]
             hi = hand.motor_limits[motor][1]
+            touching = []  # clear by 1 mm at the open pose
+            gap_m = min((cp[8] for cp in opened[f]), default=PREVIEW_GAP_RANGE_M)
             for step in (PREVIEW_COARSE_STEP_RAD, PREVIEW_STEP_RAD):  # coarse, then back one step and fine
                 if step == PREVIEW_STEP_RAD and pose[motor] > OPEN_POSE[motor]:
                     pose[motor] = max(OPEN_POSE[motor], pose[motor] - PREVIEW_COARSE_STEP_RAD)
                     hand.reset_motor(motor, pose[motor])
-                while not near(tip, 0.0):
+                    touching, gap_m = look(tip, step)
+                while not touching:
+                    if gap_m is None:
+                        gap_m = gap(tip, PREVIEW_COARSE_LOOK_M)
                     # the grid angles ahead at which the fingertip cannot touch yet (it moves at most reach[f]
                     # per radian): stepped over without a query, the same angles in the same additions
-                    for _ in range(max(0, int((gap(tip) - PREVIEW_SPARE_M) / (reach[f] * step)))):
+                    for _ in range(max(0, int((gap_m - PREVIEW_SPARE_M) / (reach[f] * step)))):
                         if pose[motor] >= hi:
                             break
                         pose[motor] = min(hi, pose[motor] + step)
@@ -415,12 +487,16 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
                         return NO_FIT  # this fingertip closes past the object
                     pose[motor] = min(hi, pose[motor] + step)
                     hand.reset_motor(motor, pose[motor])
+                    touching, gap_m = look(tip, step)
+            touch[f] = touching
         if any_near(others, 0.001):
             return NO_FIT
         # the object must hang from the pinch: its centre (its centre of mass, uniform primitives) at least
         # HANG_M below the line through the two touch points, else it balances on the fingertips and
         # topples about the pinch axis (the wood cube, pinched below its centre)
-        touches = [deepest(hand.fingertip_links[f]) for f in PINCH_FINGERS]  # both touch: each closed until near
+        # each fingertip's deepest point, from its points where it stopped: closing the other finger moved neither
+        # this fingertip nor the object, so a query now returns the same points
+        touches = [min(touch[f], key=lambda cp: cp[8]) for f in PINCH_FINGERS]
         touch_z = [cp[5][2] for cp in touches]
         if w.object_pose()[0][2] > float(np.mean(touch_z)) - HANG_M:
             return NO_FIT
