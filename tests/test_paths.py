@@ -115,7 +115,7 @@ def test_outputs_default_to_the_current_directory_and_per_user_dirs(monkeypatch,
     assert list(tmp_path.iterdir()) == []  # the functions name folders; the writers create them
 
 
-def test_the_commands_default_outputs_follow_the_current_directory(monkeypatch, tmp_path):
+def test_the_commands_default_outputs_follow_the_current_directory(monkeypatch, tmp_path, capsys):
     from workbench.web.app import ServeConfig
     from workbench.protocol import demonstrate
     from workbench.learning import reproduce
@@ -133,6 +133,9 @@ def test_the_commands_default_outputs_follow_the_current_directory(monkeypatch, 
     monkeypatch.setattr(reproduce, "reproduce", fake_reproduce)
     assert main(["reproduce", "--quick"]) == 0 and main(["reproduce"]) == 0
     assert [c["out"] for c in calls["reproduce"]] == [tmp_path / "reproduce-quick", tmp_path / "reproduce"]
+    # reproduce labels its table as one collection's and names the command that replicates it
+    printed = capsys.readouterr().out
+    assert printed.count("One collection, seed 0:") == 2 and "workbench replicate" in printed
 
     def fake_demonstrate(**kw):
         calls["demonstrate"] = kw

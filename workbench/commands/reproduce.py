@@ -39,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
     result = reproduction.reproduce(out=out, trials=trials, quick=args.quick, workers=args.workers, seed=args.seed,
                                     progress=not args.no_progress, config=trial_config(args), catalog=args.catalog)
     timings = result.data["reproduce"]
+    print(f"One collection, seed {args.seed}: its trials are the sample of every interval and test below; over "
+          "independent collections, with the collection as the unit: workbench replicate\n")
     print(result.report.to_text())
     print(f"\ncollection {timings['collection_s']:.0f} s ({timings['n_rows']} trials), evaluation "
           f"{timings['evaluation_s']:.0f} s; outputs in {result.out} (the mechanism analysis in "
