@@ -423,9 +423,9 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
     def gap(link: int, look_m: float = PREVIEW_GAP_RANGE_M) -> float:
         """The link's distance to the object as a query within PREVIEW_GAP_RANGE_M measures it (the range when
         farther): from a query within look_m when that finds a point (the same nearest distance, `within`)."""
-        cps = p.getClosestPoints(obj, hand.body, look_m, linkIndexB=link, physicsClientId=c)
+        cps = near(link, look_m)
         if not cps and look_m < PREVIEW_GAP_RANGE_M:
-            cps = p.getClosestPoints(obj, hand.body, PREVIEW_GAP_RANGE_M, linkIndexB=link, physicsClientId=c)
+            cps = near(link, PREVIEW_GAP_RANGE_M)
         return min((cp[8] for cp in cps), default=PREVIEW_GAP_RANGE_M)
 
     def look(tip: int, step: float) -> tuple[list, float | None]:
@@ -442,7 +442,7 @@ def clear_of_hand(w: World, spec: ObjectSpec, position: np.ndarray, orientation_
 
     def deepest(link: int):
         """The link's deepest point on the object (PyBullet's closest-point tuple); None when apart."""
-        cps = p.getClosestPoints(obj, hand.body, 0.0, linkIndexB=link, physicsClientId=c)
+        cps = near(link, 0.0)
         return min(cps, key=lambda cp: cp[8]) if cps else None
 
     def fits() -> int:
